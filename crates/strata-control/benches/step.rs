@@ -25,19 +25,27 @@ fn bench(c: &mut Criterion) {
         ("local", ControllerKind::LocalTanks),
         ("global", ControllerKind::GlobalTank),
     ] {
+        // Each iteration steps to the next state of a smooth path (1 kHz), so warm starts
+        // see the changes of a real motion rather than a repeated state.
         let mut ctrl = planar(kind);
         let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
-        let qd = DVector::from_element(6, 0.3);
+        let states = common::moving_states(&q, 1000);
+        let mut k = 0;
         g.bench_function(format!("planar6_5levels/{name}"), |b| {
             b.iter(|| {
-                ctrl.step(black_box(&q), black_box(&qd)).unwrap();
+                let (q, qd) = &states[k % states.len()];
+                k += 1;
+                ctrl.step(black_box(q), black_box(qd)).unwrap();
             })
         });
         let (mut ctrl, q0) = common::icub_controller(kind);
-        let qd = DVector::from_element(17, 0.2);
+        let states = common::moving_states(&q0, 1000);
+        let mut k = 0;
         g.bench_function(format!("icub17_3levels/{name}"), |b| {
             b.iter(|| {
-                ctrl.step(black_box(&q0), black_box(&qd)).unwrap();
+                let (q, qd) = &states[k % states.len()];
+                k += 1;
+                ctrl.step(black_box(q), black_box(qd)).unwrap();
             })
         });
     }

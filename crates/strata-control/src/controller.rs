@@ -22,7 +22,9 @@ use crate::hierarchy::{Hierarchy, DEFAULT_RANK_TOL};
 use crate::task::{Geometry, Task};
 use nalgebra::{DMatrix, DVector};
 use strata_dynamics::{self as dynamics, Data, Model};
-use strata_linalg::{gemm, GeneralizedEigenWorkspace, Op};
+use strata_linalg::modal::ModalDamping;
+use strata_linalg::strided::{self, MatMut, MatRef};
+use strata_linalg::{gemm, Op};
 
 /// Default of [`ControllerConfig::coupling_limit`].
 pub const DEFAULT_COUPLING_LIMIT: f64 = 100.0;
@@ -261,10 +263,8 @@ pub struct LevelState {
     pub rank: usize,
     tanked: bool,
     latched_beta: Option<f64>,
-    lam_x: DMatrix<f64>,
-    j_minv: DMatrix<f64>,
     /// Modal damping design workspace, warm-started from the previous step's modes.
-    damping_ws: GeneralizedEigenWorkspace,
+    damping_design: ModalDamping,
 }
 
 impl LevelState {
@@ -512,6 +512,9 @@ impl Controller {
             }
             let (damping, damping_ratio) =
                 damping_spec(&format!("{lname} damping"), &spec.damping, m)?;
+            let damping_design = ModalDamping::new(&k_design).map_err(|e| {
+                invalid(format!("{lname} stiffness"), format!("damping design: {e}"))
+            })?;
             dims.push(m);
             levels.push(LevelState {
                 blocks,
@@ -549,9 +552,7 @@ impl Controller {
                 rank: 0,
                 tanked,
                 latched_beta: None,
-                lam_x: DMatrix::zeros(m, m),
-                j_minv: DMatrix::zeros(m, n),
-                damping_ws: GeneralizedEigenWorkspace::new(m).with_warm_start(true),
+                damping_design,
             });
             specs.push(spec.tasks.into_iter().map(|t| t.task).collect::<Vec<_>>());
         }
@@ -706,9 +707,14 @@ impl Controller {
         let what = format!("level {} task {} stiffness", level + 1, task);
         let potential = potential_kind(&what, stiffness, b.geometry, b.dim)?;
         let kb = stiffness_block(&what, stiffness, b.dim)?;
-        lvl.k_design
+        let mut k_design = lvl.k_design.clone();
+        k_design
             .view_mut((b.vel, b.vel), (b.dim, b.dim))
             .copy_from(&kb);
+        lvl.damping_design
+            .set_stiffness(&k_design)
+            .map_err(|e| invalid(what.clone(), format!("damping design: {e}")))?;
+        lvl.k_design = k_design;
         let quad = if potential == PotentialKind::Quadratic {
             kb
         } else {
@@ -791,9 +797,13 @@ impl Controller {
         // Kinematics, M, C, Ṁ and g in one pass (composite inertias computed once).
         dynamics::compute_all_terms(model, data, q, qd)?;
         self.chol.copy_from(&data.mass_matrix);
-        strata_linalg::cholesky_in_place(&mut self.chol)
-            .map_err(|e| ControlError::Numerical(format!("mass matrix: {e}")))?;
-        strata_linalg::cholesky_inverse(&self.chol, &mut self.minv)?;
+        let mass_scale = (0..n).map(|i| self.chol[(i, i)]).fold(0.0, f64::max);
+        strided::cholesky_in_place(
+            MatMut::from(&mut self.chol),
+            n as f64 * f64::EPSILON * mass_scale,
+        )
+        .map_err(|e| ControlError::Numerical(format!("mass matrix: {e}")))?;
+        strided::cholesky_inverse(MatRef::from(&self.chol), MatMut::from(&mut self.minv))?;
         for (li, tasks) in self.specs.iter_mut().enumerate() {
             let lvl = &mut self.levels[li];
             let hl = &mut self.hierarchy.levels[li];
@@ -820,6 +830,9 @@ impl Controller {
                 l.x_hat.copy_from(&l.x);
             }
             self.initialised = true;
+        }
+        for (hl, lvl) in self.hierarchy.levels.iter_mut().zip(&self.levels) {
+            hl.want_phi = lvl.damping_ratio.is_some();
         }
         self.hierarchy.compute(
             &data.mass_matrix,
@@ -848,21 +861,13 @@ impl Controller {
             lvl.w.copy_from(&lvl.x_dot);
             lvl.w -= &lvl.kappa;
             if let Some(zeta) = lvl.damping_ratio {
-                gemm(1.0, &hl.j, Op::N, &self.minv, Op::N, 0.0, &mut lvl.j_minv)?;
-                gemm(1.0, &lvl.j_minv, Op::N, &hl.j, Op::T, 0.0, &mut lvl.lam_x)?;
-                let reg = 1e-12 * lvl.lam_x.trace().abs().max(1e-300);
-                for a in 0..lvl.lam_x.nrows() {
-                    lvl.lam_x[(a, a)] += reg;
-                }
-                strata_linalg::cholesky_in_place_with_tol(&mut lvl.lam_x, 0.0)?;
-                strata_linalg::cholesky_inverse(&lvl.lam_x, &mut lvl.damping)?;
-                lvl.lam_x.copy_from(&lvl.damping);
-                strata_linalg::damping_from_ratio(
-                    &lvl.k_design,
-                    &lvl.lam_x,
+                let phi = hl
+                    .task_inverse_inertia()
+                    .ok_or_else(|| ControlError::Numerical("task inertia not computed".into()))?;
+                lvl.damping_design.design(
+                    MatRef::from(phi),
                     zeta,
-                    &mut lvl.damping,
-                    &mut lvl.damping_ws,
+                    MatMut::from(&mut lvl.damping),
                 )?;
             }
             // Error in original coordinates.
@@ -1048,28 +1053,43 @@ impl Controller {
             }
             // τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i = M X_iᵀ Z_i J_iᵀ F_i
             let k = hl.rank;
-            gemm(1.0, &hl.j, Op::T, &lvl.force, Op::N, 0.0, &mut self.res_tmp)?;
-            let mut zj = self.scratch_k.rows_mut(0, k);
-            gemm(
+            strided::gemm(
                 1.0,
-                &hl.z.rows(0, k),
-                Op::N,
-                &self.res_tmp,
-                Op::N,
-                0.0,
-                &mut zj,
-            )?;
-            let zj = self.scratch_k.rows(0, k);
-            gemm(
-                1.0,
-                &hl.xz.rows(0, k),
+                MatRef::from(&hl.j),
                 Op::T,
-                &zj,
+                MatRef::from(&lvl.force),
                 Op::N,
                 0.0,
-                &mut self.tau_res,
+                MatMut::from(&mut self.res_tmp),
             )?;
-            gemm(1.0, m_mat, Op::N, &self.tau_res, Op::N, 0.0, &mut lvl.tau_p)?;
+            let zj = &mut self.scratch_k.as_mut_slice()[..k];
+            strided::gemm(
+                1.0,
+                hl.z_transpose_ref(),
+                Op::T,
+                MatRef::from(&self.res_tmp),
+                Op::N,
+                0.0,
+                MatMut::from(&mut *zj),
+            )?;
+            strided::gemm(
+                1.0,
+                hl.x_transpose_ref(),
+                Op::N,
+                MatRef::from(&*zj),
+                Op::N,
+                0.0,
+                MatMut::from(&mut self.tau_res),
+            )?;
+            strided::gemm(
+                1.0,
+                MatRef::from(m_mat),
+                Op::N,
+                MatRef::from(&self.tau_res),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.tau_p),
+            )?;
             self.tau += &lvl.tau_p;
         }
         if let Some(g) = &self.global {
@@ -1084,26 +1104,33 @@ impl Controller {
         self.tau_res.fill(0.0);
         if let Some(res) = self.hierarchy.residual() {
             let k = res.rank();
-            let mut zq = self.scratch_k.rows_mut(0, k);
-            gemm(1.0, &res.z(), Op::N, &res.qd_share, Op::N, 0.0, &mut zq)?;
-            let zq = self.scratch_k.rows(0, k);
-            gemm(
+            let zq = &mut self.scratch_k.as_mut_slice()[..k];
+            strided::gemm(
                 1.0,
-                &res.xz.rows(0, k),
+                res.z_transpose_ref(),
                 Op::T,
-                &zq,
+                MatRef::from(&res.qd_share),
                 Op::N,
                 0.0,
-                &mut self.res_tmp,
+                MatMut::from(&mut *zq),
             )?;
-            gemm(
-                -self.residual_damping,
-                m_mat,
+            strided::gemm(
+                1.0,
+                res.x_transpose_ref(),
                 Op::N,
-                &self.res_tmp,
+                MatRef::from(&*zq),
                 Op::N,
                 0.0,
-                &mut self.tau_res,
+                MatMut::from(&mut self.res_tmp),
+            )?;
+            strided::gemm(
+                -self.residual_damping,
+                MatRef::from(m_mat),
+                Op::N,
+                MatRef::from(&self.res_tmp),
+                Op::N,
+                0.0,
+                MatMut::from(&mut self.tau_res),
             )?;
             self.tau += &self.tau_res;
         }

@@ -9,29 +9,39 @@
 //! (`= J_i P_i M⁻¹`). Its rank is decided by a diagonally pivoted Cholesky factorisation
 //! of the Gram matrix `G_i = W_i M W_iᵀ` (`= W_i J_iᵀ`, since `N M N = N`): pivots at or
 //! below `rank_tol · max_a ‖J_i,a‖² · max diag(M⁻¹)` are dropped (directions already taken
-//! by higher levels, or a singular
-//! task). The kept rows of `W_i` are `Z_i`, the leading Cholesky block gives
-//! `Λ_i = Z_i M Z_iᵀ = L_i L_iᵀ` directly, and `Z_i M Z_jᵀ = 0` for `j ≠ i`, `J_j Z_iᵀ = 0`
-//! for `j < i` hold by construction.
+//! by higher levels, or a singular task). The kept rows `J_p` of `J_i` give
+//! `Z_i = J_p N_i`, the leading Cholesky block gives `Λ_i = Z_i M Z_iᵀ = J_p N_i J_pᵀ =
+//! L_i L_iᵀ` directly, and `Z_i M Z_jᵀ = 0` for `j ≠ i`, `J_j Z_iᵀ = 0` for `j < i` hold
+//! by construction.
 //!
 //! When the higher levels leave exactly the directions the last level can get (its
 //! `m_r` is at least the remaining dimension), the raw rows `J_r N_r` are ill-conditioned
 //! wherever `J_r` is nearly orthogonal to the self-motion, so the last level takes a
-//! basis of the remaining space itself, the row space of `N_r` (= `null(J^aug_{r−1})`).
-//! If the levels together span fewer than `n` directions, a residual level built the
-//! same way takes the rest and is only damped.
+//! basis of the remaining space itself: pivoted rows of `N_r` (= rows `E_p N_r` of the
+//! M-metric projector onto `null(J^aug_{r−1})`), i.e. the same construction with unit
+//! rows `J_p = E_p`. If the levels together span fewer than `n` directions, a residual
+//! level built the same way takes the rest and is only damped.
+//!
+//! `N_i` is never formed for task levels: it is kept as `M⁻¹` minus the low-rank terms
+//! `Z_jᵀ X_j` (`X_j = Λ_j⁻¹ Z_j`) of the higher levels, so a level of dimension `m` costs
+//! `O(m n² + m n Σ_j k_j)` instead of `O(n³)`.
 //!
 //! # Derivatives
-//! `τ_μ = J̄ᵀ μ_off v` with `μ = Z (C Zᵀ + M Żᵀ)` only needs `Ż_i` modulo the rows of
-//! `Z_i` (the off-diagonal blocks `Z_i M Ż_jᵀ` ignore components along `Z_j`), so
-//! `Ż_i` is the matching rows of `Ẇ_i = J̇_i N_i + J_i Ṅ_i` with the pivot selection held:
-//! `Ṅ_1 = −M⁻¹ Ṁ M⁻¹`, `Ṅ_{i+1} = Ṅ_i − (Ż_iᵀ X_i + X_iᵀ Ż_i − X_iᵀ Λ̇_i X_i)`,
-//! `X_i = Λ_i⁻¹ Z_i`, `Λ̇_i = Ż_i M Z_iᵀ + Z_i M Ż_iᵀ + Z_i Ṁ Z_iᵀ`. All analytic, exact
-//! to rounding; `Ṁ = C + Cᵀ` and `J̇_i` come from the dynamics.
+//! `τ_μ = J̄ᵀ μ_off v` with `μ = Z (C Zᵀ + M Żᵀ)`. `Ż_i = J̇_p N_i + J_p Ṅ_i` with the
+//! pivot selection held, `Ṅ_1 = −M⁻¹ Ṁ M⁻¹` and
+//! `Ṅ_{i+1} = Ṅ_i − (Ż_iᵀ X_i + X_iᵀ Ż_i − X_iᵀ Λ̇_i X_i)`,
+//! `Λ̇_i = Ż_i J_pᵀ + Z_i J̇_pᵀ`. All analytic, exact to rounding; `Ṁ = C + Cᵀ` and `J̇_i`
+//! come from the dynamics.
+//!
+//! # Storage
+//! Row-stacked matrices (`J`, `Z`, `Ż`, `X`, …) are stored transposed (`n × k`,
+//! column-major), so every row is contiguous and every product runs in the contiguous
+//! kernels of [`strata_linalg::strided`].
 
 use crate::error::Result;
 use nalgebra::{DMatrix, DVector};
-use strata_linalg::{gemm, Op};
+use strata_linalg::strided::{self, gemm, MatMut, MatRef};
+use strata_linalg::Op;
 
 /// How a level chose its basis this step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,27 +60,41 @@ pub struct LevelDecoupling {
     /// `J_i` and `J̇_i` (`m × n`), written by the controller before [`Hierarchy::compute`].
     pub(crate) j: DMatrix<f64>,
     pub(crate) jdot: DMatrix<f64>,
-    w: DMatrix<f64>,
-    wdot: DMatrix<f64>,
+    /// `J_iᵀ`, `J̇_iᵀ` and `M⁻¹ J_iᵀ` (`n × m`).
+    jt: DMatrix<f64>,
+    jdt: DMatrix<f64>,
+    at: DMatrix<f64>,
+    at_valid: bool,
+    /// Column of the single unit entry of every row, when `J` is a joint selection
+    /// (then `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` are gathers from `M⁻¹`).
+    selection: Vec<usize>,
+    is_selection: bool,
+    /// `W_iᵀ = N_i J_iᵀ` (projected) or `N_i` (remaining), `n × cap`.
+    wt: DMatrix<f64>,
     g: DMatrix<f64>,
-    tmp_rn: DMatrix<f64>,
     perm: Vec<usize>,
     /// Rank kept on this level (hierarchy-consistent dimension).
     pub(crate) rank: usize,
     pub(crate) basis: BasisKind,
-    /// `Z_i` and `Ż_i` (first `rank` rows).
-    pub(crate) z: DMatrix<f64>,
-    pub(crate) zdot: DMatrix<f64>,
-    /// Cholesky factor of `Λ_i` (leading `rank × rank`).
-    pub(crate) lam_chol: DMatrix<f64>,
+    /// Kept rows `J_pᵀ`, `J̇_pᵀ` (first `rank` columns).
+    jpt: DMatrix<f64>,
+    jpdt: DMatrix<f64>,
+    /// `Z_iᵀ`, `Ż_iᵀ`, `X_iᵀ = Z_iᵀ Λ_i⁻¹` (first `rank` columns).
+    pub(crate) zt: DMatrix<f64>,
+    zdt: DMatrix<f64>,
+    pub(crate) xt: DMatrix<f64>,
+    /// Cholesky factor of `Λ_i`, `Λ_i⁻¹` and `Λ̇_i` (leading `rank × rank`).
+    lam_chol: DMatrix<f64>,
+    lam_inv: DMatrix<f64>,
     lamdot: DMatrix<f64>,
-    /// `X_i = Λ_i⁻¹ Z_i` (first `rank` rows).
-    pub(crate) xz: DMatrix<f64>,
-    /// `M Z_iᵀ` (first `rank` columns).
-    mz: DMatrix<f64>,
+    lamdot_valid: bool,
+    tmp: DMatrix<f64>,
+    /// Whether the controller wants `Φ_i = J_i M⁻¹ J_iᵀ` (for a damping design).
+    pub(crate) want_phi: bool,
+    phi: DMatrix<f64>,
     /// `Λ_i v_i = Z_i M q̇` and `v_i`.
-    pub(crate) y: DVector<f64>,
-    pub(crate) v: DVector<f64>,
+    y: DVector<f64>,
+    v: DVector<f64>,
     /// Joint-velocity share `Z_iᵀ v_i` and `Ż_iᵀ v_i`.
     pub(crate) qd_share: DVector<f64>,
     u: DVector<f64>,
@@ -86,19 +110,29 @@ impl LevelDecoupling {
             m,
             j: DMatrix::zeros(m, n),
             jdot: DMatrix::zeros(m, n),
-            w: DMatrix::zeros(cap, n),
-            wdot: DMatrix::zeros(cap, n),
+            jt: DMatrix::zeros(n, m),
+            jdt: DMatrix::zeros(n, m),
+            at: DMatrix::zeros(n, m),
+            at_valid: false,
+            selection: vec![0; m],
+            is_selection: false,
+            wt: DMatrix::zeros(n, cap),
             g: DMatrix::zeros(cap, cap),
-            tmp_rn: DMatrix::zeros(cap, n),
             perm: (0..cap).collect(),
             rank: 0,
             basis: BasisKind::Projected,
-            z: DMatrix::zeros(cap, n),
-            zdot: DMatrix::zeros(cap, n),
+            jpt: DMatrix::zeros(n, cap),
+            jpdt: DMatrix::zeros(n, cap),
+            zt: DMatrix::zeros(n, cap),
+            zdt: DMatrix::zeros(n, cap),
+            xt: DMatrix::zeros(n, cap),
             lam_chol: DMatrix::zeros(cap, cap),
+            lam_inv: DMatrix::zeros(cap, cap),
             lamdot: DMatrix::zeros(cap, cap),
-            xz: DMatrix::zeros(cap, n),
-            mz: DMatrix::zeros(n, cap),
+            lamdot_valid: false,
+            tmp: DMatrix::zeros(n, cap),
+            want_phi: false,
+            phi: DMatrix::zeros(m, m),
             y: DVector::zeros(cap),
             v: DVector::zeros(cap),
             qd_share: DVector::zeros(n),
@@ -113,14 +147,19 @@ impl LevelDecoupling {
         self.rank
     }
 
-    /// `Z_i` (rank × n).
-    pub fn z(&self) -> nalgebra::DMatrixView<'_, f64> {
-        self.z.rows(0, self.rank)
+    /// `Z_i` (rank × n; allocates — for tests and reports).
+    pub fn z(&self) -> DMatrix<f64> {
+        self.zt.columns(0, self.rank).transpose()
     }
 
-    /// `Ż_i` (rank × n), modulo components along the rows of `Z_i`.
-    pub fn z_dot(&self) -> nalgebra::DMatrixView<'_, f64> {
-        self.zdot.rows(0, self.rank)
+    /// `Z_iᵀ` (n × rank), without allocating.
+    pub fn z_transpose(&self) -> nalgebra::DMatrixView<'_, f64> {
+        self.zt.columns(0, self.rank)
+    }
+
+    /// `Ż_i` (rank × n; allocates — for tests and reports).
+    pub fn z_dot(&self) -> DMatrix<f64> {
+        self.zdt.columns(0, self.rank).transpose()
     }
 
     /// Hierarchy-consistent velocity `v_i` (rank entries).
@@ -148,6 +187,35 @@ impl LevelDecoupling {
     pub fn basis(&self) -> BasisKind {
         self.basis
     }
+
+    /// Kinetic energy of the level's motion, `½ v_iᵀ Λ_i v_i`.
+    pub fn kinetic(&self) -> f64 {
+        self.kinetic
+    }
+
+    /// `Φ_i = J_i M⁻¹ J_iᵀ`, the inverse of the level's (unprojected) task-space inertia,
+    /// when the controller asked for it (a damping-ratio design).
+    pub fn task_inverse_inertia(&self) -> Option<&DMatrix<f64>> {
+        self.want_phi.then_some(&self.phi)
+    }
+
+    fn zt_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.zt).left(self.rank)
+    }
+
+    fn xt_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.xt).left(self.rank)
+    }
+
+    /// `X_iᵀ = Z_iᵀ Λ_i⁻¹` (n × rank) for the controller's projections.
+    pub(crate) fn x_transpose_ref(&self) -> MatRef<'_> {
+        self.xt_ref()
+    }
+
+    /// `Z_iᵀ` (n × rank) for the controller's projections.
+    pub(crate) fn z_transpose_ref(&self) -> MatRef<'_> {
+        self.zt_ref()
+    }
 }
 
 /// The decoupling of a whole hierarchy (workspace and results of one step).
@@ -158,17 +226,85 @@ pub struct Hierarchy {
     /// The residual (damping-only) level, used when the task levels span < n directions.
     pub(crate) residual: LevelDecoupling,
     pub(crate) residual_active: bool,
-    ncur: DMatrix<f64>,
-    ndot: DMatrix<f64>,
-    tmp_nn: DMatrix<f64>,
+    stack: Stack,
+    /// Small products with the higher levels' bases (`k_j × k`), two of them.
+    s1: DMatrix<f64>,
+    s2: DMatrix<f64>,
     tmp_n: DVector<f64>,
     tmp_n2: DVector<f64>,
+    pm: DVector<f64>,
     cq: DVector<f64>,
     mu_sum: DVector<f64>,
     acc: DVector<f64>,
     /// `τ_μ`.
     pub(crate) tau_mu: DVector<f64>,
     rank_tol: f64,
+}
+
+/// The bases of the levels computed so far, side by side (`n × K`, `K = Σ_j k_j ≤ n`), so
+/// that a level's coupling to all higher levels is a handful of larger products instead
+/// of a loop over the levels.
+#[derive(Clone, Debug)]
+struct Stack {
+    zt: DMatrix<f64>,
+    zdt: DMatrix<f64>,
+    xt: DMatrix<f64>,
+    /// Block-diagonal `Λ̇` of the stacked levels (`K × K`).
+    lamdot: DMatrix<f64>,
+    k: usize,
+}
+
+impl Stack {
+    fn new(n: usize) -> Self {
+        Self {
+            zt: DMatrix::zeros(n, n),
+            zdt: DMatrix::zeros(n, n),
+            xt: DMatrix::zeros(n, n),
+            lamdot: DMatrix::zeros(n, n),
+            k: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.k = 0;
+        self.lamdot.fill(0.0);
+    }
+
+    fn push(&mut self, lvl: &LevelDecoupling) {
+        let (n, k, o) = (self.zt.nrows(), lvl.rank, self.k);
+        if k == 0 {
+            return;
+        }
+        let cols = o * n..(o + k) * n;
+        self.zt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.zt.as_slice()[..k * n]);
+        self.zdt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.zdt.as_slice()[..k * n]);
+        self.xt.as_mut_slice()[cols].copy_from_slice(&lvl.xt.as_slice()[..k * n]);
+        if lvl.lamdot_valid {
+            let ld = lvl.lamdot.nrows();
+            for c in 0..k {
+                for r in 0..k {
+                    self.lamdot[(o + r, o + c)] = lvl.lamdot.as_slice()[r + c * ld];
+                }
+            }
+        }
+        self.k += k;
+    }
+
+    fn zt_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.zt).left(self.k)
+    }
+
+    fn zdt_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.zdt).left(self.k)
+    }
+
+    fn xt_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.xt).left(self.k)
+    }
+
+    fn lamdot_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.lamdot).block(0, 0, self.k, self.k)
+    }
 }
 
 /// Default relative pivot threshold of the rank decision (see [`Hierarchy`]).
@@ -185,60 +321,98 @@ fn pivoted_cholesky(
     l: &mut DMatrix<f64>,
     perm: &mut [usize],
 ) -> usize {
-    // Work on a copy of the block in `l` (full symmetric), permuting as we go.
-    for i in 0..d {
-        perm[i] = i;
-        for k in 0..d {
-            l[(i, k)] = g[(i, k)];
-        }
+    let (ldg, ldl) = (g.nrows(), l.nrows());
+    let (gs, ls) = (g.as_slice(), l.as_mut_slice());
+    // Work on a copy of the block in `l` (lower triangle only), permuting as we go.
+    for c in 0..d {
+        perm[c] = c;
+        ls[c * ldl + c..c * ldl + d].copy_from_slice(&gs[c * ldg + c..c * ldg + d]);
     }
+    // Symmetric access to the lower triangle.
+    let idx = |i: usize, k: usize| if i >= k { i + k * ldl } else { k + i * ldl };
     let mut rank = 0;
     for p in 0..d.min(max_rank) {
         let mut best = p;
         for i in p + 1..d {
-            if l[(i, i)] > l[(best, best)] {
+            if ls[i + i * ldl] > ls[best + best * ldl] {
                 best = i;
             }
         }
-        let piv = l[(best, best)];
+        let piv = ls[best + best * ldl];
         // NaN pivots also stop the factorisation.
         if piv.is_nan() || piv <= tol {
             break;
         }
         if best != p {
             perm.swap(p, best);
-            l.swap_rows(p, best);
-            l.swap_columns(p, best);
+            // Symmetric swap of rows/columns p and best in the lower triangle.
+            for k in 0..d {
+                if k != p && k != best {
+                    let (a, b) = (idx(p, k), idx(best, k));
+                    ls.swap(a, b);
+                }
+            }
+            ls.swap(p + p * ldl, best + best * ldl);
         }
         let s = piv.sqrt();
-        l[(p, p)] = s;
-        for i in p + 1..d {
-            l[(i, p)] /= s;
+        ls[p + p * ldl] = s;
+        let inv = 1.0 / s;
+        for x in &mut ls[p * ldl + p + 1..p * ldl + d] {
+            *x *= inv;
         }
+        // Trailing update of the lower triangle, column by column.
         for c in p + 1..d {
-            let lc = l[(c, p)];
-            for i in c..d {
-                l[(i, c)] -= l[(i, p)] * lc;
-            }
-        }
-        for c in p + 1..d {
-            for i in c..d {
-                l[(c, i)] = l[(i, c)];
-            }
+            let lc = ls[c + p * ldl];
+            let (head, tail) = ls.split_at_mut(c * ldl);
+            strided::axpy(-lc, &head[p * ldl + c..p * ldl + d], &mut tail[c..d]);
         }
         rank += 1;
     }
+    // Leading rank × rank block as a proper lower factor.
     for c in 0..rank {
         for i in 0..c {
-            l[(i, c)] = 0.0;
+            ls[i + c * ldl] = 0.0;
         }
     }
     rank
 }
 
+/// Whether every column of `Jᵀ` (every row of `J`) is a unit vector; their positions go
+/// to `sel`.
+fn find_selection(jt: &DMatrix<f64>, sel: &mut [usize]) -> bool {
+    let n = jt.nrows();
+    for (a, col) in jt.as_slice().chunks(n.max(1)).enumerate() {
+        let mut hit = None;
+        for (i, &x) in col.iter().enumerate() {
+            if x == 1.0 && hit.is_none() {
+                hit = Some(i);
+            } else if x != 0.0 {
+                return false;
+            }
+        }
+        match hit {
+            Some(i) => sel[a] = i,
+            None => return false,
+        }
+    }
+    true
+}
+
+/// `dst (n × m) = srcᵀ` for an `m × n` source.
+fn transpose_into(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
+    let (m, n) = src.shape();
+    let (s, d) = (src.as_slice(), dst.as_mut_slice());
+    for c in 0..n {
+        for r in 0..m {
+            d[c + r * n] = s[r + c * m];
+        }
+    }
+}
+
 impl Hierarchy {
     /// Workspace for `n` joints and levels of the given task dimensions.
     pub fn new(n: usize, level_dims: &[usize], rank_tol: f64) -> Self {
+        let cap = level_dims.iter().copied().max().unwrap_or(0).max(n);
         Self {
             n,
             levels: level_dims
@@ -247,11 +421,12 @@ impl Hierarchy {
                 .collect(),
             residual: LevelDecoupling::new(0, n),
             residual_active: false,
-            ncur: DMatrix::zeros(n, n),
-            ndot: DMatrix::zeros(n, n),
-            tmp_nn: DMatrix::zeros(n, n),
+            stack: Stack::new(n),
+            s1: DMatrix::zeros(n, cap),
+            s2: DMatrix::zeros(n, cap),
             tmp_n: DVector::zeros(n),
             tmp_n2: DVector::zeros(n),
+            pm: DVector::zeros(n),
             cq: DVector::zeros(n),
             mu_sum: DVector::zeros(n),
             acc: DVector::zeros(n),
@@ -291,51 +466,58 @@ impl Hierarchy {
         qd: &DVector<f64>,
     ) -> Result<()> {
         let n = self.n;
-        self.ncur.copy_from(minv);
-        // Ṅ_1 = −M⁻¹ Ṁ M⁻¹
-        gemm(1.0, mdot, Op::N, minv, Op::N, 0.0, &mut self.tmp_nn)?;
-        gemm(-1.0, minv, Op::N, &self.tmp_nn, Op::N, 0.0, &mut self.ndot)?;
-        let minv_scale = (0..n).map(|i| minv[(i, i)]).fold(0.0, f64::max);
+        let ctx = Context {
+            minv: MatRef::from(minv),
+            mdot: MatRef::from(mdot),
+            minv_scale: (0..n).map(|i| minv[(i, i)]).fold(0.0, f64::max),
+            rank_tol: self.rank_tol,
+        };
         let mut remaining = n;
         let r = self.levels.len();
-        for idx in 0..r {
-            let lvl = &mut self.levels[idx];
-            let last = idx + 1 == r;
-            let kind = if last && lvl.m >= remaining {
+        self.stack.clear();
+        for (idx, lvl) in self.levels.iter_mut().enumerate() {
+            let kind = if idx + 1 == r && lvl.m >= remaining {
                 BasisKind::Remaining
             } else {
                 BasisKind::Projected
             };
-            Self::level_basis(
+            level_basis(
                 lvl,
+                &self.stack,
                 kind,
-                &mut self.ncur,
-                &mut self.ndot,
-                m,
-                mdot,
-                minv_scale,
-                self.rank_tol,
+                &ctx,
                 remaining,
+                &mut self.s1,
+                &mut self.s2,
             )?;
+            self.stack.push(lvl);
             remaining -= lvl.rank;
         }
         self.residual_active = remaining > 0;
         if self.residual_active {
-            Self::level_basis(
+            level_basis(
                 &mut self.residual,
+                &self.stack,
                 BasisKind::Remaining,
-                &mut self.ncur,
-                &mut self.ndot,
-                m,
-                mdot,
-                minv_scale,
-                self.rank_tol,
+                &ctx,
                 remaining,
+                &mut self.s1,
+                &mut self.s2,
             )?;
         } else {
             self.residual.rank = 0;
         }
         // Velocities, v_i = Λ_i⁻¹ Z_i M q̇, shares Z_iᵀ v_i and Ż_iᵀ v_i.
+        let (mr, cr) = (MatRef::from(m), MatRef::from(c));
+        gemm(
+            1.0,
+            mr,
+            Op::N,
+            MatRef::from(qd),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.pm),
+        )?;
         self.mu_sum.fill(0.0);
         let residual_active = self.residual_active;
         for lvl in self
@@ -344,34 +526,52 @@ impl Hierarchy {
             .chain(std::iter::once(&mut self.residual).filter(|_| residual_active))
         {
             let k = lvl.rank;
-            let mut y = lvl.y.rows_mut(0, k);
-            gemm(1.0, &lvl.mz.columns(0, k), Op::T, qd, Op::N, 0.0, &mut y)?;
-            let mut v = lvl.v.rows_mut(0, k);
-            v.copy_from(&y);
-            strata_linalg::cholesky_solve_in_place(&lvl.lam_chol.view((0, 0), (k, k)), &mut v)?;
-            lvl.kinetic = 0.5 * lvl.v.rows(0, k).dot(&lvl.y.rows(0, k));
+            let zt = MatRef::from(&lvl.zt).left(k);
+            let y = &mut lvl.y.as_mut_slice()[..k];
             gemm(
                 1.0,
-                &lvl.z.rows(0, k),
+                zt,
                 Op::T,
-                &lvl.v.rows(0, k),
+                MatRef::from(&self.pm),
                 Op::N,
                 0.0,
-                &mut lvl.qd_share,
+                MatMut::from(&mut *y),
+            )?;
+            let v = &mut lvl.v.as_mut_slice()[..k];
+            v.copy_from_slice(y);
+            let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
+            strided::cholesky_solve_in_place(l, MatMut::from(&mut *v))?;
+            lvl.kinetic = 0.5 * strided::dot(v, y);
+            gemm(
+                1.0,
+                zt,
+                Op::N,
+                MatRef::from(&*v),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.qd_share),
             )?;
             gemm(
                 1.0,
-                &lvl.zdot.rows(0, k),
-                Op::T,
-                &lvl.v.rows(0, k),
+                MatRef::from(&lvl.zdt).left(k),
+                Op::N,
+                MatRef::from(&*v),
                 Op::N,
                 0.0,
-                &mut lvl.u,
+                MatMut::from(&mut lvl.u),
             )?;
             self.mu_sum += &lvl.u;
         }
         // τ_μ = M Σ_i X_iᵀ Z_i [C (q̇ − q̇_i) + M (u − u_i)]   (block row i of μ_off v)
-        gemm(1.0, c, Op::N, qd, Op::N, 0.0, &mut self.cq)?;
+        gemm(
+            1.0,
+            cr,
+            Op::N,
+            MatRef::from(qd),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.cq),
+        )?;
         self.acc.fill(0.0);
         for lvl in self
             .levels
@@ -382,159 +582,385 @@ impl Hierarchy {
             self.tmp_n.copy_from(&self.mu_sum);
             self.tmp_n -= &lvl.u;
             self.tmp_n2.copy_from(&self.cq);
-            gemm(1.0, m, Op::N, &self.tmp_n, Op::N, 1.0, &mut self.tmp_n2)?;
-            gemm(-1.0, c, Op::N, &lvl.qd_share, Op::N, 1.0, &mut self.tmp_n2)?;
-            let mut r = lvl.r.rows_mut(0, k);
             gemm(
                 1.0,
-                &lvl.z.rows(0, k),
+                mr,
                 Op::N,
-                &self.tmp_n2,
+                MatRef::from(&self.tmp_n),
+                Op::N,
+                1.0,
+                MatMut::from(&mut self.tmp_n2),
+            )?;
+            gemm(
+                -1.0,
+                cr,
+                Op::N,
+                MatRef::from(&lvl.qd_share),
+                Op::N,
+                1.0,
+                MatMut::from(&mut self.tmp_n2),
+            )?;
+            let r = &mut lvl.r.as_mut_slice()[..k];
+            gemm(
+                1.0,
+                MatRef::from(&lvl.zt).left(k),
+                Op::T,
+                MatRef::from(&self.tmp_n2),
                 Op::N,
                 0.0,
-                &mut r,
+                MatMut::from(&mut *r),
             )?;
             gemm(
                 1.0,
-                &lvl.xz.rows(0, k),
-                Op::T,
-                &lvl.r.rows(0, k),
+                MatRef::from(&lvl.xt).left(k),
+                Op::N,
+                MatRef::from(&*r),
                 Op::N,
                 1.0,
-                &mut self.acc,
+                MatMut::from(&mut self.acc),
             )?;
         }
-        gemm(1.0, m, Op::N, &self.acc, Op::N, 0.0, &mut self.tau_mu)?;
+        gemm(
+            1.0,
+            mr,
+            Op::N,
+            MatRef::from(&self.acc),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.tau_mu),
+        )?;
         Ok(())
     }
+}
 
-    #[allow(clippy::too_many_arguments)]
-    fn level_basis(
-        lvl: &mut LevelDecoupling,
-        kind: BasisKind,
-        ncur: &mut DMatrix<f64>,
-        ndot: &mut DMatrix<f64>,
-        m: &DMatrix<f64>,
-        mdot: &DMatrix<f64>,
-        minv_scale: f64,
-        rank_tol: f64,
-        remaining: usize,
-    ) -> Result<()> {
-        let n = ncur.nrows();
-        lvl.basis = kind;
-        if remaining == 0 {
-            lvl.rank = 0;
-            return Ok(());
+/// Step-wide inputs of [`level_basis`].
+struct Context<'a> {
+    minv: MatRef<'a>,
+    mdot: MatRef<'a>,
+    minv_scale: f64,
+    rank_tol: f64,
+}
+
+/// Basis, `Λ`, `X`, `Ż` (and `Λ̇` if lower levels need it) of one level, given the
+/// stacked levels above it.
+fn level_basis(
+    lvl: &mut LevelDecoupling,
+    prev: &Stack,
+    kind: BasisKind,
+    ctx: &Context<'_>,
+    remaining: usize,
+    s1: &mut DMatrix<f64>,
+    s2: &mut DMatrix<f64>,
+) -> Result<()> {
+    let n = ctx.minv.nrows();
+    let m = lvl.m;
+    lvl.basis = kind;
+    lvl.at_valid = false;
+    lvl.lamdot_valid = false;
+    if m > 0 {
+        transpose_into(&lvl.j, &mut lvl.jt);
+        transpose_into(&lvl.jdot, &mut lvl.jdt);
+        lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);
+    }
+    if lvl.want_phi || kind == BasisKind::Projected {
+        // Aᵀ = M⁻¹ Jᵀ
+        if lvl.is_selection {
+            for (a, &col) in lvl.selection.iter().enumerate() {
+                lvl.at.as_mut_slice()[a * n..a * n + n].copy_from_slice(ctx.minv.col(col));
+            }
+        } else {
+            gemm(
+                1.0,
+                ctx.minv,
+                Op::N,
+                MatRef::from(&lvl.jt),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.at),
+            )?;
         }
-        let (d, tol) = match kind {
-            BasisKind::Projected => {
-                let d = lvl.m;
-                {
-                    let mut w = lvl.w.rows_mut(0, d);
-                    gemm(1.0, &lvl.j, Op::N, &*ncur, Op::N, 0.0, &mut w)?;
-                    let mut wd = lvl.wdot.rows_mut(0, d);
-                    gemm(1.0, &lvl.jdot, Op::N, &*ncur, Op::N, 0.0, &mut wd)?;
-                    gemm(1.0, &lvl.j, Op::N, &*ndot, Op::N, 1.0, &mut wd)?;
+        lvl.at_valid = true;
+    }
+    if lvl.want_phi {
+        if lvl.is_selection {
+            for (b, &cb) in lvl.selection.iter().enumerate() {
+                for (a, &ca) in lvl.selection.iter().enumerate() {
+                    lvl.phi[(a, b)] = ctx.minv.at(ca, cb);
                 }
-                // Scale of the unprojected task, max_a ‖J_a‖² · max diag(M⁻¹): within a
-                // factor n of max diag(J M⁻¹ Jᵀ), and enough for a relative threshold.
-                let jmax = (0..d)
-                    .map(|a| lvl.j.row(a).norm_squared())
-                    .fold(0.0, f64::max);
-                (d, rank_tol * jmax * minv_scale)
             }
-            BasisKind::Remaining => {
-                lvl.w.rows_mut(0, n).copy_from(&*ncur);
-                lvl.wdot.rows_mut(0, n).copy_from(&*ndot);
-                // Exactly `remaining` directions are left; only guard against round-off.
-                (n, 1e-14 * minv_scale)
+        } else {
+            gemm(
+                1.0,
+                MatRef::from(&lvl.jt),
+                Op::T,
+                MatRef::from(&lvl.at),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.phi),
+            )?;
+            symmetrize(MatMut::from(&mut lvl.phi));
+        }
+    }
+    if remaining == 0 {
+        lvl.rank = 0;
+        return Ok(());
+    }
+    let (d, tol) = match kind {
+        BasisKind::Projected => {
+            // Wᵀ = N Jᵀ = M⁻¹ Jᵀ − Σ_j X_jᵀ (Z_j Jᵀ)
+            MatMut::from(&mut lvl.wt)
+                .left(m)
+                .copy_from(MatRef::from(&lvl.at))?;
+            let kp = prev.k;
+            if kp > 0 {
+                let p = MatMut::from(&mut *s1).block(0, 0, kp, m);
+                gemm(
+                    1.0,
+                    prev.zt_ref(),
+                    Op::T,
+                    MatRef::from(&lvl.jt),
+                    Op::N,
+                    0.0,
+                    p,
+                )?;
+                gemm(
+                    -1.0,
+                    prev.xt_ref(),
+                    Op::N,
+                    MatRef::from(&*s1).block(0, 0, kp, m),
+                    Op::N,
+                    1.0,
+                    MatMut::from(&mut lvl.wt).left(m),
+                )?;
             }
-        };
-        // G = W M Wᵀ, which N M N = N (N = P M⁻¹ is the M-metric projection of M⁻¹)
-        // reduces to W Jᵀ = J N Jᵀ for a task level and to N itself for the remaining
-        // space; symmetrised so round-off cannot make the pivoting asymmetric.
+            // G = W Jᵀ
+            gemm(
+                1.0,
+                MatRef::from(&lvl.wt).left(m),
+                Op::T,
+                MatRef::from(&lvl.jt),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.g).block(0, 0, m, m),
+            )?;
+            // Scale of the unprojected task, max_a ‖J_a‖² · max diag(M⁻¹): within a
+            // factor n of max diag(J M⁻¹ Jᵀ), and enough for a relative threshold.
+            let jmax = (0..m)
+                .map(|a| {
+                    let c = &lvl.jt.as_slice()[a * n..a * n + n];
+                    strided::dot(c, c)
+                })
+                .fold(0.0, f64::max);
+            (m, ctx.rank_tol * jmax * ctx.minv_scale)
+        }
+        BasisKind::Remaining => (n, 1e-14 * ctx.minv_scale),
+    };
+    let k = match kind {
+        BasisKind::Projected => {
+            // Symmetrised so round-off cannot make the pivoting asymmetric.
+            symmetrize(MatMut::from(&mut lvl.g).block(0, 0, d, d));
+            pivoted_cholesky(&lvl.g, d, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm)
+        }
+        // Exactly `remaining` directions are left; the tolerance only guards against
+        // round-off.
+        BasisKind::Remaining => remaining_basis(lvl, prev, ctx, tol, remaining),
+    };
+    lvl.rank = k;
+    if k == 0 {
+        return Ok(());
+    }
+    // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ, and (M⁻¹ J_pᵀ) into Xᵀ's storage for now.
+    for row in 0..k {
+        let p = lvl.perm[row];
+        let (zt, wt) = (lvl.zt.as_mut_slice(), lvl.wt.as_slice());
+        zt[row * n..row * n + n].copy_from_slice(&wt[p * n..p * n + n]);
+        let (jpt, jpdt, apt) = (
+            &mut lvl.jpt.as_mut_slice()[row * n..row * n + n],
+            &mut lvl.jpdt.as_mut_slice()[row * n..row * n + n],
+            &mut lvl.xt.as_mut_slice()[row * n..row * n + n],
+        );
         match kind {
             BasisKind::Projected => {
-                let mut g = lvl.g.view_mut((0, 0), (d, d));
-                gemm(1.0, &lvl.w.rows(0, d), Op::N, &lvl.j, Op::T, 0.0, &mut g)?;
+                jpt.copy_from_slice(&lvl.jt.as_slice()[p * n..p * n + n]);
+                jpdt.copy_from_slice(&lvl.jdt.as_slice()[p * n..p * n + n]);
+                apt.copy_from_slice(&lvl.at.as_slice()[p * n..p * n + n]);
             }
-            BasisKind::Remaining => lvl.g.view_mut((0, 0), (d, d)).copy_from(&*ncur),
-        }
-        for a in 0..d {
-            for b in a + 1..d {
-                let v = 0.5 * (lvl.g[(a, b)] + lvl.g[(b, a)]);
-                lvl.g[(a, b)] = v;
-                lvl.g[(b, a)] = v;
-            }
-        }
-        let k = pivoted_cholesky(&lvl.g, d, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm);
-        lvl.rank = k;
-        if k == 0 {
-            return Ok(());
-        }
-        for (row, &p) in lvl.perm[..k].iter().enumerate() {
-            lvl.z.row_mut(row).copy_from(&lvl.w.row(p));
-            lvl.zdot.row_mut(row).copy_from(&lvl.wdot.row(p));
-        }
-        let z = lvl.z.rows(0, k);
-        let zd = lvl.zdot.rows(0, k);
-        let l = lvl.lam_chol.view((0, 0), (k, k));
-        // X = Λ⁻¹ Z
-        let mut xz = lvl.xz.rows_mut(0, k);
-        xz.copy_from(&z);
-        strata_linalg::cholesky_solve_in_place(&l, &mut xz)?;
-        let xz = lvl.xz.rows(0, k);
-        // M Zᵀ
-        let mut mz = lvl.mz.columns_mut(0, k);
-        gemm(1.0, m, Op::N, &z, Op::T, 0.0, &mut mz)?;
-        // Λ̇ = Ż M Zᵀ + (Ż M Zᵀ)ᵀ + Z Ṁ Zᵀ
-        let mut lamdot = lvl.lamdot.view_mut((0, 0), (k, k));
-        gemm(
-            1.0,
-            &zd,
-            Op::N,
-            &lvl.mz.columns(0, k),
-            Op::N,
-            0.0,
-            &mut lamdot,
-        )?;
-        for a in 0..k {
-            for b in a..k {
-                let s = lamdot[(a, b)] + lamdot[(b, a)];
-                lamdot[(a, b)] = s;
-                lamdot[(b, a)] = s;
+            BasisKind::Remaining => {
+                jpt.fill(0.0);
+                jpt[p] = 1.0;
+                jpdt.fill(0.0);
+                apt.copy_from_slice(ctx.minv.col(p));
             }
         }
-        let mut t = lvl.tmp_rn.rows_mut(0, k);
-        gemm(1.0, &z, Op::N, mdot, Op::N, 0.0, &mut t)?;
-        gemm(
-            1.0,
-            &lvl.tmp_rn.rows(0, k),
-            Op::N,
-            &z,
-            Op::T,
-            1.0,
-            &mut lamdot,
-        )?;
-        if k == remaining {
-            // Nothing is left for lower levels: N and Ṅ are not needed any more.
-            return Ok(());
+    }
+    let (jpt, jpdt) = (
+        MatRef::from(&lvl.jpt).left(k),
+        MatRef::from(&lvl.jpdt).left(k),
+    );
+    // Żᵀ = M⁻¹ (J̇_pᵀ − Ṁ M⁻¹ J_pᵀ) − Σ_j [X_jᵀ (Z_j J̇_pᵀ + Ż_j J_pᵀ − Λ̇_j Q_j) + Ż_jᵀ Q_j],
+    // Q_j = X_j J_pᵀ.
+    gemm(
+        -1.0,
+        ctx.mdot,
+        Op::N,
+        MatRef::from(&lvl.xt).left(k),
+        Op::N,
+        0.0,
+        MatMut::from(&mut lvl.tmp).left(k),
+    )?;
+    if kind == BasisKind::Projected {
+        let t = lvl.tmp.as_mut_slice();
+        for (ti, ji) in t[..k * n].iter_mut().zip(&lvl.jpdt.as_slice()[..k * n]) {
+            *ti += ji;
         }
-        // N ← N − Zᵀ X ;  Ṅ ← Ṅ − (Żᵀ X + Xᵀ Ż − Xᵀ Λ̇ X)
-        gemm(-1.0, &z, Op::T, &xz, Op::N, 1.0, ncur)?;
-        gemm(-1.0, &zd, Op::T, &xz, Op::N, 1.0, ndot)?;
-        gemm(-1.0, &xz, Op::T, &zd, Op::N, 1.0, ndot)?;
-        let mut t = lvl.tmp_rn.rows_mut(0, k);
-        gemm(
-            1.0,
-            &lvl.lamdot.view((0, 0), (k, k)),
-            Op::N,
-            &xz,
-            Op::N,
-            0.0,
-            &mut t,
-        )?;
-        gemm(1.0, &xz, Op::T, &lvl.tmp_rn.rows(0, k), Op::N, 1.0, ndot)?;
-        Ok(())
+    }
+    gemm(
+        1.0,
+        ctx.minv,
+        Op::N,
+        MatRef::from(&lvl.tmp).left(k),
+        Op::N,
+        0.0,
+        MatMut::from(&mut lvl.zdt).left(k),
+    )?;
+    let kp = prev.k;
+    if kp > 0 {
+        let q = MatMut::from(&mut *s1).block(0, 0, kp, k);
+        gemm(1.0, prev.xt_ref(), Op::T, jpt, Op::N, 0.0, q)?;
+        let mut r = MatMut::from(&mut *s2).block(0, 0, kp, k);
+        gemm(1.0, prev.zdt_ref(), Op::T, jpt, Op::N, 0.0, r.reborrow())?;
+        if kind == BasisKind::Projected {
+            gemm(1.0, prev.zt_ref(), Op::T, jpdt, Op::N, 1.0, r.reborrow())?;
+        }
+        let q = MatRef::from(&*s1).block(0, 0, kp, k);
+        gemm(-1.0, prev.lamdot_ref(), Op::N, q, Op::N, 1.0, r)?;
+        let mut zdt = MatMut::from(&mut lvl.zdt).left(k);
+        gemm(-1.0, prev.zdt_ref(), Op::N, q, Op::N, 1.0, zdt.reborrow())?;
+        let r = MatRef::from(&*s2).block(0, 0, kp, k);
+        gemm(-1.0, prev.xt_ref(), Op::N, r, Op::N, 1.0, zdt)?;
+    }
+    // Λ⁻¹ and Xᵀ = Zᵀ Λ⁻¹.
+    strided::cholesky_inverse(
+        MatRef::from(&lvl.lam_chol).block(0, 0, k, k),
+        MatMut::from(&mut lvl.lam_inv).block(0, 0, k, k),
+    )?;
+    gemm(
+        1.0,
+        MatRef::from(&lvl.zt).left(k),
+        Op::N,
+        MatRef::from(&lvl.lam_inv).block(0, 0, k, k),
+        Op::N,
+        0.0,
+        MatMut::from(&mut lvl.xt).left(k),
+    )?;
+    if k < remaining {
+        // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, needed by the lower levels' Ż.
+        let mut ld = MatMut::from(&mut lvl.lamdot).block(0, 0, k, k);
+        let (zt, zdt) = (
+            MatRef::from(&lvl.zt).left(k),
+            MatRef::from(&lvl.zdt).left(k),
+        );
+        gemm(1.0, zdt, Op::T, jpt, Op::N, 0.0, ld.reborrow())?;
+        if kind == BasisKind::Projected {
+            gemm(1.0, zt, Op::T, jpdt, Op::N, 1.0, ld.reborrow())?;
+        }
+        symmetrize(ld);
+        lvl.lamdot_valid = true;
+    }
+    Ok(())
+}
+
+/// Rank-revealing pivoted Cholesky of the remaining-space projector
+/// `N = M⁻¹ − Σ_j Z_jᵀ X_j` (the Gram matrix of its own rows, `N M N = N`), computing only
+/// the diagonal and the pivot columns of `N` (`O(n K k)` instead of forming `N`, `O(n² K)`).
+/// The pivot columns go to `wt` at their own index (they are the kept rows of `N`), the
+/// factor of `Λ = N[p, p]` to `lam_chol`, the pivots to `perm`. Returns the rank.
+fn remaining_basis(
+    lvl: &mut LevelDecoupling,
+    prev: &Stack,
+    ctx: &Context<'_>,
+    tol: f64,
+    max_rank: usize,
+) -> usize {
+    let n = ctx.minv.nrows();
+    let kp = prev.k;
+    let (zt, xt) = (prev.zt.as_slice(), prev.xt.as_slice());
+    // Diagonal of N, in `u` (free until the velocities are computed).
+    let diag = lvl.u.as_mut_slice();
+    for (i, di) in diag.iter_mut().enumerate() {
+        let mut v = ctx.minv.at(i, i);
+        for l in 0..kp {
+            v -= zt[i + l * n] * xt[i + l * n];
+        }
+        *di = v;
+    }
+    let lcols = lvl.tmp.as_mut_slice();
+    let mut rank = 0;
+    while rank < max_rank {
+        let mut best = usize::MAX;
+        let mut dmax = f64::NEG_INFINITY;
+        for (i, &di) in diag.iter().enumerate() {
+            if di > dmax {
+                dmax = di;
+                best = i;
+            }
+        }
+        // A NaN diagonal also stops here.
+        if best == usize::MAX || dmax.is_nan() || dmax <= tol {
+            break;
+        }
+        // Column `best` of N.
+        let col = &mut lvl.wt.as_mut_slice()[best * n..best * n + n];
+        col.copy_from_slice(ctx.minv.col(best));
+        for l in 0..kp {
+            let x = xt[best + l * n];
+            strided::axpy(-x, &zt[l * n..l * n + n], col);
+        }
+        // Its Cholesky column: (N[:, best] − Σ_s L[:, s] L[best, s]) / sqrt(d_best).
+        let (done, cur) = lcols.split_at_mut(rank * n);
+        let lc = &mut cur[..n];
+        lc.copy_from_slice(col);
+        for s in 0..rank {
+            let ls = &done[s * n..s * n + n];
+            strided::axpy(-ls[best], ls, lc);
+        }
+        let inv = 1.0 / dmax.sqrt();
+        for x in lc.iter_mut() {
+            *x *= inv;
+        }
+        for s in 0..rank {
+            lc[lvl.perm[s]] = 0.0;
+        }
+        for (di, li) in diag.iter_mut().zip(lc.iter()) {
+            *di -= li * li;
+        }
+        diag[best] = f64::NEG_INFINITY;
+        lvl.perm[rank] = best;
+        rank += 1;
+    }
+    // Λ = N[p, p] = L_p L_pᵀ with L_p = rows p of L (lower triangular by construction).
+    let ld = lvl.lam_chol.nrows();
+    let lam = lvl.lam_chol.as_mut_slice();
+    for b in 0..rank {
+        for a in 0..rank {
+            lam[a + b * ld] = if a >= b {
+                lcols[lvl.perm[a] + b * n]
+            } else {
+                0.0
+            };
+        }
+    }
+    rank
+}
+
+/// `A ← (A + Aᵀ)/2` for a square block.
+fn symmetrize(mut a: MatMut<'_>) {
+    let d = a.nrows();
+    for c in 0..d {
+        for r in c + 1..d {
+            let v = 0.5 * (a.at(r, c) + a.at(c, r));
+            *a.at_mut(r, c) = v;
+            *a.at_mut(c, r) = v;
+        }
     }
 }

@@ -387,9 +387,6 @@ pub struct Manipulability {
     rows: Vec<usize>,
     jac: Matrix6xX<f64>,
     jac_dot: Matrix6xX<f64>,
-    /// `∂J/∂q_k` and `d/dt ∂J/∂q_k`, selected rows, for one `k` at a time.
-    dj: DMatrix<f64>,
-    djdot: DMatrix<f64>,
     js: DMatrix<f64>,
     jsdot: DMatrix<f64>,
     /// `adj(A) J` and `d/dt (adj(A) J)` with `A = J Jᵀ` (r × n).
@@ -435,8 +432,6 @@ impl Manipulability {
             rows: rows.to_vec(),
             jac: Matrix6xX::zeros(n),
             jac_dot: Matrix6xX::zeros(n),
-            dj: DMatrix::zeros(r, n),
-            djdot: DMatrix::zeros(r, n),
             js: DMatrix::zeros(r, n),
             jsdot: DMatrix::zeros(r, n),
             adj_j: DMatrix::zeros(r, n),
@@ -531,12 +526,14 @@ impl Task for Manipulability {
         };
         let mut m_dot = 0.0;
         for k in 0..n {
-            self.dj.fill(0.0);
-            self.djdot.fill(0.0);
+            // s_k = ½ ∂det/∂q_k = tr(P J ∂_kJᵀ),  ṡ_k = tr((ṖJ + PJ̇) ∂_kJᵀ) + tr(PJ ∂_kJ̇ᵀ),
+            // accumulated column by column of ∂_kJ (only ancestors of the frame's body have
+            // non-zero columns).
+            let (mut s_k, mut sd_k) = (0.0, 0.0);
             if Self::is_ancestor_or_self(model, k, body) {
-                let s_k = data.motion_subspace(k);
-                let sd_k = data.motion_subspace_dot(k);
-                let jp_k = lin(s_k) + ang(s_k).cross(&p);
+                let s_kk = data.motion_subspace(k);
+                let sd_kk = data.motion_subspace_dot(k);
+                let jp_k = lin(s_kk) + ang(s_kk).cross(&p);
                 let jpd_k = Vector3::new(
                     self.jac_dot[(0, k)],
                     self.jac_dot[(1, k)],
@@ -547,7 +544,7 @@ impl Task for Manipulability {
                     let s_j = data.motion_subspace(j);
                     let sd_j = data.motion_subspace_dot(j);
                     let (ds, dsd) = if k != j && Self::is_ancestor_or_self(model, k, j) {
-                        (cross(s_k, s_j), cross(sd_k, s_j) + cross(s_k, sd_j))
+                        (cross(s_kk, s_j), cross(sd_kk, s_j) + cross(s_kk, sd_j))
                     } else {
                         (Vector6::zeros(), Vector6::zeros())
                     };
@@ -562,15 +559,13 @@ impl Task for Manipulability {
                     let col = [l[0], l[1], l[2], w[0], w[1], w[2]];
                     let col_d = [ld[0], ld[1], ld[2], wd[0], wd[1], wd[2]];
                     for (rr, &row) in self.rows.iter().enumerate() {
-                        self.dj[(rr, j)] = col[row];
-                        self.djdot[(rr, j)] = col_d[row];
+                        let (pj, pjd) = (self.adj_j[(rr, j)], self.adj_j_dot[(rr, j)]);
+                        s_k += pj * col[row];
+                        sd_k += pjd * col[row] + pj * col_d[row];
                     }
                     jj = model.bodies()[j].parent;
                 }
             }
-            // s_k = ½ ∂det/∂q_k = tr(P J ∂_kJᵀ),  ṡ_k = tr((ṖJ + PJ̇) ∂_kJᵀ) + tr(PJ ∂_kJ̇ᵀ)
-            let s_k = self.adj_j.dot(&self.dj);
-            let sd_k = self.adj_j_dot.dot(&self.dj) + self.adj_j.dot(&self.djdot);
             j_out[(0, k)] = s_k / m;
             self.grad_terms[k] = sd_k;
             m_dot += s_k * data.qd()[k];

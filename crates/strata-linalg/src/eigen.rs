@@ -302,7 +302,7 @@ pub(crate) fn two_columns(a: &mut [f64], n: usize, p: usize, q: usize) -> (&mut 
 
 /// Apply the plane rotation `(x, y) ← (x − s (y + τ x), y + s (x − τ y))` elementwise.
 #[inline]
-fn rotate(x: &mut [f64], y: &mut [f64], s: f64, tau: f64) {
+pub(crate) fn rotate(x: &mut [f64], y: &mut [f64], s: f64, tau: f64) {
     for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
         let (a, b) = (*xi, *yi);
         *xi = a - s * (b + tau * a);

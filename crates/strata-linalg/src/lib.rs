@@ -10,9 +10,11 @@
 //! |---|---|
 //! | [`cholesky`] | `A = L Lᵀ`, triangular solves, inverse, log-determinant |
 //! | [`eigen`] | cyclic Jacobi symmetric eigen (optionally warm-started), `K φ = ω² Λ φ`, modal damping design |
+//! | [`modal`] | real-time modal damping design `D = 2ζ (Λ # K)` from `K`'s Cholesky factor and `Λ⁻¹`, warm-started |
 //! | [`qr`] | Householder QR with column pivoting, row/column/null-space bases, rank |
 //! | [`svd`] | one-sided Jacobi SVD, damped / smoothly truncated pseudo-inverses |
 //! | [`blas`] | allocation-free matrix products (nalgebra's allocate for dims > 5) |
+//! | [`strided`] | the fast hot-path kernels: products, Cholesky, solves on column-major slices with a leading dimension |
 //!
 //! ## Conventions
 //!
@@ -57,7 +59,9 @@ pub mod blas;
 pub mod cholesky;
 pub mod eigen;
 mod error;
+pub mod modal;
 pub mod qr;
+pub mod strided;
 pub mod svd;
 mod util;
 

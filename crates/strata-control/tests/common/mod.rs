@@ -79,3 +79,23 @@ impl Rng {
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
+
+/// States along a smooth joint-space path at 1 kHz, for benchmarks: every joint moves as
+/// `q0 + 0.1 sin(ω_j t + j)` with `ω_j = 2π` or `4π` (0.6–1.3 rad/s peak), so warm starts
+/// see realistic changes; the path is periodic over 1000 states.
+pub fn moving_states(q0: &DVector<f64>, count: usize) -> Vec<(DVector<f64>, DVector<f64>)> {
+    (0..count)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            let q = DVector::from_fn(q0.len(), |j, _| {
+                let w = std::f64::consts::TAU * (1 + j % 2) as f64;
+                q0[j] + 0.1 * (w * t + j as f64).sin()
+            });
+            let qd = DVector::from_fn(q0.len(), |j, _| {
+                let w = std::f64::consts::TAU * (1 + j % 2) as f64;
+                0.1 * w * (w * t + j as f64).cos()
+            });
+            (q, qd)
+        })
+        .collect()
+}

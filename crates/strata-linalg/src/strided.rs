@@ -1,0 +1,721 @@
+//! Fast kernels on column-major slices with a leading dimension (BLAS layout).
+//!
+//! The generic kernels of [`blas`](crate::blas) and [`cholesky`](crate::cholesky) accept
+//! any nalgebra storage and index element by element; that is flexible but leaves every
+//! access bounds-checked and the inner loops scalar. A controller step is dominated by
+//! many products of small matrices (`n ≤ ~50`) that live in preallocated buffers, so this
+//! module works on plain slices instead: a [`MatRef`]/[`MatMut`] is a `rows × cols` block
+//! whose column `j` starts at `j · ld`. Each column is one contiguous slice, checked once,
+//! and the inner loops are `dot`/`axpy` over contiguous data, which the compiler unrolls
+//! and vectorises. Blocks of an owned `DMatrix` (for instance its first `k` rows) are
+//! taken with [`MatRef::block`] and friends, without `unsafe`.
+//!
+//! ```
+//! use nalgebra::DMatrix;
+//! use strata_linalg::strided::{gemm, MatMut, MatRef};
+//! use strata_linalg::Op;
+//! let a = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+//! let mut c = DMatrix::zeros(4, 4); // a bigger buffer; use its top-left 2 × 2 block
+//! gemm(1.0, MatRef::from(&a), Op::T, MatRef::from(&a), Op::N, 0.0,
+//!      MatMut::from(&mut c).block(0, 0, 2, 2)).unwrap(); // aᵀ a
+//! assert_eq!(c.view((0, 0), (2, 2)), a.transpose() * &a);
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::blas::Op;
+use crate::error::{LinalgError, Result};
+use crate::util::ensure;
+
+/// Read-only `nrows × ncols` column-major block: entry `(i, j)` is `data[i + j · ld]`.
+#[derive(Clone, Copy, Debug)]
+pub struct MatRef<'a> {
+    data: &'a [f64],
+    nrows: usize,
+    ncols: usize,
+    ld: usize,
+}
+
+/// Mutable `nrows × ncols` column-major block: entry `(i, j)` is `data[i + j · ld]`.
+#[derive(Debug)]
+pub struct MatMut<'a> {
+    data: &'a mut [f64],
+    nrows: usize,
+    ncols: usize,
+    ld: usize,
+}
+
+fn fits(len: usize, nrows: usize, ncols: usize, ld: usize) -> bool {
+    nrows <= ld && (nrows == 0 || ncols == 0 || (ncols - 1) * ld + nrows <= len)
+}
+
+impl<'a> MatRef<'a> {
+    /// A block over `data` with leading dimension `ld ≥ nrows`.
+    ///
+    /// Errors: `DimensionMismatch` if `data` is too short for the shape.
+    pub fn new(data: &'a [f64], nrows: usize, ncols: usize, ld: usize) -> Result<Self> {
+        ensure(
+            fits(data.len(), nrows, ncols, ld),
+            "MatRef: slice too short",
+        )?;
+        Ok(Self {
+            data,
+            nrows,
+            ncols,
+            ld: ld.max(1),
+        })
+    }
+
+    /// Number of rows.
+    pub fn nrows(&self) -> usize {
+        self.nrows
+    }
+
+    /// Number of columns.
+    pub fn ncols(&self) -> usize {
+        self.ncols
+    }
+
+    /// Entry `(i, j)` (panics out of range, like indexing).
+    #[inline]
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        assert!(
+            i < self.nrows && j < self.ncols,
+            "MatRef index out of range"
+        );
+        self.data[i + j * self.ld]
+    }
+
+    /// Column `j` as a contiguous slice.
+    #[inline]
+    pub fn col(&self, j: usize) -> &'a [f64] {
+        assert!(j < self.ncols, "MatRef column out of range");
+        &self.data[j * self.ld..j * self.ld + self.nrows]
+    }
+
+    /// The sub-block of `nr × nc` entries starting at `(r0, c0)` (panics if it does not
+    /// fit, like slicing).
+    pub fn block(self, r0: usize, c0: usize, nr: usize, nc: usize) -> Self {
+        assert!(
+            r0 + nr <= self.nrows && c0 + nc <= self.ncols,
+            "MatRef block out of range"
+        );
+        let start = (r0 + c0 * self.ld).min(self.data.len());
+        Self {
+            data: &self.data[start..],
+            nrows: nr,
+            ncols: nc,
+            ld: self.ld,
+        }
+    }
+
+    /// The first `nr` rows.
+    pub fn top(self, nr: usize) -> Self {
+        let nc = self.ncols;
+        self.block(0, 0, nr, nc)
+    }
+
+    /// The first `nc` columns.
+    pub fn left(self, nc: usize) -> Self {
+        let nr = self.nrows;
+        self.block(0, 0, nr, nc)
+    }
+}
+
+impl<'a> MatMut<'a> {
+    /// A block over `data` with leading dimension `ld ≥ nrows`.
+    ///
+    /// Errors: `DimensionMismatch` if `data` is too short for the shape.
+    pub fn new(data: &'a mut [f64], nrows: usize, ncols: usize, ld: usize) -> Result<Self> {
+        ensure(
+            fits(data.len(), nrows, ncols, ld),
+            "MatMut: slice too short",
+        )?;
+        Ok(Self {
+            data,
+            nrows,
+            ncols,
+            ld: ld.max(1),
+        })
+    }
+
+    /// Number of rows.
+    pub fn nrows(&self) -> usize {
+        self.nrows
+    }
+
+    /// Number of columns.
+    pub fn ncols(&self) -> usize {
+        self.ncols
+    }
+
+    /// A read-only view of the same block.
+    pub fn as_ref(&self) -> MatRef<'_> {
+        MatRef {
+            data: self.data,
+            nrows: self.nrows,
+            ncols: self.ncols,
+            ld: self.ld,
+        }
+    }
+
+    /// A shorter-lived mutable view of the same block (to pass it on and use it again).
+    pub fn reborrow(&mut self) -> MatMut<'_> {
+        MatMut {
+            data: self.data,
+            nrows: self.nrows,
+            ncols: self.ncols,
+            ld: self.ld,
+        }
+    }
+
+    /// Column `j` as a contiguous mutable slice.
+    #[inline]
+    pub fn col_mut(&mut self, j: usize) -> &mut [f64] {
+        assert!(j < self.ncols, "MatMut column out of range");
+        &mut self.data[j * self.ld..j * self.ld + self.nrows]
+    }
+
+    /// Entry `(i, j)` (panics out of range).
+    #[inline]
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        assert!(
+            i < self.nrows && j < self.ncols,
+            "MatMut index out of range"
+        );
+        self.data[i + j * self.ld]
+    }
+
+    /// Mutable entry `(i, j)` (panics out of range).
+    #[inline]
+    pub fn at_mut(&mut self, i: usize, j: usize) -> &mut f64 {
+        assert!(
+            i < self.nrows && j < self.ncols,
+            "MatMut index out of range"
+        );
+        &mut self.data[i + j * self.ld]
+    }
+
+    /// The sub-block of `nr × nc` entries starting at `(r0, c0)` (panics if it does not
+    /// fit).
+    pub fn block(self, r0: usize, c0: usize, nr: usize, nc: usize) -> Self {
+        assert!(
+            r0 + nr <= self.nrows && c0 + nc <= self.ncols,
+            "MatMut block out of range"
+        );
+        let start = (r0 + c0 * self.ld).min(self.data.len());
+        Self {
+            data: &mut self.data[start..],
+            nrows: nr,
+            ncols: nc,
+            ld: self.ld,
+        }
+    }
+
+    /// The first `nr` rows.
+    pub fn top(self, nr: usize) -> Self {
+        let nc = self.ncols;
+        self.block(0, 0, nr, nc)
+    }
+
+    /// The first `nc` columns.
+    pub fn left(self, nc: usize) -> Self {
+        let nr = self.nrows;
+        self.block(0, 0, nr, nc)
+    }
+
+    /// Sets every entry of the block to `v`.
+    pub fn fill(&mut self, v: f64) {
+        for j in 0..self.ncols {
+            self.col_mut(j).fill(v);
+        }
+    }
+
+    /// Copies `src` (same shape) into the block.
+    pub fn copy_from(&mut self, src: MatRef<'_>) -> Result<()> {
+        ensure(
+            src.nrows == self.nrows && src.ncols == self.ncols,
+            "copy_from: shapes differ",
+        )?;
+        for j in 0..self.ncols {
+            self.col_mut(j).copy_from_slice(src.col(j));
+        }
+        Ok(())
+    }
+}
+
+impl<'a> From<&'a DMatrix<f64>> for MatRef<'a> {
+    fn from(m: &'a DMatrix<f64>) -> Self {
+        Self {
+            data: m.as_slice(),
+            nrows: m.nrows(),
+            ncols: m.ncols(),
+            ld: m.nrows().max(1),
+        }
+    }
+}
+
+impl<'a> From<&'a DVector<f64>> for MatRef<'a> {
+    fn from(v: &'a DVector<f64>) -> Self {
+        Self {
+            data: v.as_slice(),
+            nrows: v.len(),
+            ncols: 1,
+            ld: v.len().max(1),
+        }
+    }
+}
+
+impl<'a> From<&'a [f64]> for MatRef<'a> {
+    /// A column vector.
+    fn from(v: &'a [f64]) -> Self {
+        Self {
+            data: v,
+            nrows: v.len(),
+            ncols: 1,
+            ld: v.len().max(1),
+        }
+    }
+}
+
+impl<'a> From<&'a mut DMatrix<f64>> for MatMut<'a> {
+    fn from(m: &'a mut DMatrix<f64>) -> Self {
+        let (nrows, ncols) = m.shape();
+        Self {
+            data: m.as_mut_slice(),
+            nrows,
+            ncols,
+            ld: nrows.max(1),
+        }
+    }
+}
+
+impl<'a> From<&'a mut DVector<f64>> for MatMut<'a> {
+    fn from(v: &'a mut DVector<f64>) -> Self {
+        let n = v.len();
+        Self {
+            data: v.as_mut_slice(),
+            nrows: n,
+            ncols: 1,
+            ld: n.max(1),
+        }
+    }
+}
+
+impl<'a> From<&'a mut [f64]> for MatMut<'a> {
+    /// A column vector.
+    fn from(v: &'a mut [f64]) -> Self {
+        let n = v.len();
+        Self {
+            data: v,
+            nrows: n,
+            ncols: 1,
+            ld: n.max(1),
+        }
+    }
+}
+
+/// `Σ x_i y_i` over two equally long slices, in four independent partial sums (so the
+/// loop vectorises; the rounding differs from a left-to-right sum only in the last bits).
+#[inline]
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (xc, xr) = x[..n].as_chunks::<4>();
+    let (yc, yr) = y[..n].as_chunks::<4>();
+    let mut s = [0.0; 4];
+    for (a, b) in xc.iter().zip(yc) {
+        for t in 0..4 {
+            s[t] += a[t] * b[t];
+        }
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (a, b) in xr.iter().zip(yr) {
+        t += a * b;
+    }
+    t
+}
+
+/// `y ← y + α x` over two equally long slices.
+#[inline]
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    let n = x.len().min(y.len());
+    let (xc, xr) = x[..n].as_chunks::<4>();
+    let (yc, yr) = y[..n].as_chunks_mut::<4>();
+    for (a, b) in xc.iter().zip(yc) {
+        for t in 0..4 {
+            b[t] += alpha * a[t];
+        }
+    }
+    for (a, b) in xr.iter().zip(yr) {
+        *b += alpha * a;
+    }
+}
+
+/// `c ← α op(a) op(b) + β c` on strided blocks (the fast counterpart of
+/// [`blas::gemm`](crate::blas::gemm)). With `β = 0`, `c` is not read.
+///
+/// Errors: `DimensionMismatch` (then `c` is untouched). No allocation; the work is
+/// `m·n·k` multiply-adds in contiguous inner loops.
+#[inline]
+pub fn gemm(
+    alpha: f64,
+    a: MatRef<'_>,
+    op_a: Op,
+    b: MatRef<'_>,
+    op_b: Op,
+    beta: f64,
+    mut c: MatMut<'_>,
+) -> Result<()> {
+    let (m, k) = match op_a {
+        Op::N => (a.nrows, a.ncols),
+        Op::T => (a.ncols, a.nrows),
+    };
+    let (k2, n) = match op_b {
+        Op::N => (b.nrows, b.ncols),
+        Op::T => (b.ncols, b.nrows),
+    };
+    if k != k2 {
+        return Err(LinalgError::DimensionMismatch {
+            what: "strided gemm: inner dimensions differ",
+        });
+    }
+    ensure(c.nrows == m && c.ncols == n, "strided gemm: output shape")?;
+    if m == 0 || n == 0 {
+        return Ok(());
+    }
+    match (op_a, op_b) {
+        (Op::N, _) => {
+            // Rows in register blocks of 8, then 4, 2, 1.
+            let mut r0 = 0;
+            while r0 + 8 <= m {
+                gemm_block::<8>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                r0 += 8;
+            }
+            if r0 + 4 <= m {
+                gemm_block::<4>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                r0 += 4;
+            }
+            if r0 + 2 <= m {
+                gemm_block::<2>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                r0 += 2;
+            }
+            if r0 < m {
+                gemm_block::<1>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+            }
+        }
+        (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, &mut c),
+    }
+    Ok(())
+}
+
+#[inline(always)]
+fn store(cij: &mut f64, alpha: f64, s: f64, beta: f64) {
+    *cij = if beta == 0.0 {
+        alpha * s
+    } else {
+        alpha * s + beta * *cij
+    };
+}
+
+/// Rows `r0..r0 + R` of `c = α a op(b) + β c`, each column accumulated in `R`
+/// registers over the contiguous `R`-row pieces of the columns of `a`; only rows
+/// `≥ store_from` are written.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn gemm_block<const R: usize>(
+    alpha: f64,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    op_b: Op,
+    beta: f64,
+    c: &mut MatMut<'_>,
+    k: usize,
+    r0: usize,
+    store_from: usize,
+) {
+    let skip = store_from - r0;
+    for j in 0..c.ncols {
+        let mut acc = [0.0; R];
+        // Column l of a starts at l · ld; its rows r0..r0 + R are the first R entries of
+        // the l-th chunk of a.data[r0..] (every column has at least R entries from r0).
+        let cols = a.data[r0..].chunks(a.ld);
+        match op_b {
+            Op::N => {
+                for (al, &blj) in cols.zip(&b.data[j * b.ld..j * b.ld + k]) {
+                    let al: &[f64; R] = al[..R].try_into().expect("block of R rows");
+                    for t in 0..R {
+                        acc[t] += al[t] * blj;
+                    }
+                }
+            }
+            Op::T => {
+                for (al, brow) in cols.zip(b.data[j..].chunks(b.ld)).take(k) {
+                    let blj = brow[0];
+                    let al: &[f64; R] = al[..R].try_into().expect("block of R rows");
+                    for t in 0..R {
+                        acc[t] += al[t] * blj;
+                    }
+                }
+            }
+        }
+        let start = r0 + j * c.ld;
+        let cj: &mut [f64; R] = (&mut c.data[start..start + R])
+            .try_into()
+            .expect("block of R rows");
+        if skip == 0 {
+            if beta == 0.0 {
+                for t in 0..R {
+                    cj[t] = alpha * acc[t];
+                }
+            } else {
+                for t in 0..R {
+                    cj[t] = alpha * acc[t] + beta * cj[t];
+                }
+            }
+        } else {
+            for t in skip..R {
+                cj[t] = if beta == 0.0 {
+                    alpha * acc[t]
+                } else {
+                    alpha * acc[t] + beta * cj[t]
+                };
+            }
+        }
+    }
+}
+
+/// `c = α aᵀ op(b) + β c`: each entry a dot of a contiguous column of `a`.
+#[inline]
+fn gemm_dots(alpha: f64, a: MatRef<'_>, b: MatRef<'_>, op_b: Op, beta: f64, c: &mut MatMut<'_>) {
+    for j in 0..c.ncols {
+        for i in 0..c.nrows {
+            let ai = a.col(i);
+            let s = match op_b {
+                Op::N => dot(ai, b.col(j)),
+                Op::T => {
+                    let mut s = 0.0;
+                    for (l, al) in ai.iter().enumerate() {
+                        s += al * b.data[j + l * b.ld];
+                    }
+                    s
+                }
+            };
+            store(c.at_mut(i, j), alpha, s, beta);
+        }
+    }
+}
+
+/// `c ← α a aᵀ + β c` for the lower triangle, mirrored to the upper one (so `c` is
+/// exactly symmetric). `a` is `m × k`, `c` is `m × m`.
+pub fn syrk_lower(alpha: f64, a: MatRef<'_>, beta: f64, mut c: MatMut<'_>) -> Result<()> {
+    let m = a.nrows;
+    ensure(c.nrows == m && c.ncols == m, "syrk: output shape")?;
+    for j in 0..m {
+        for i in j..m {
+            let mut s = 0.0;
+            for l in 0..a.ncols {
+                s += a.data[i + l * a.ld] * a.data[j + l * a.ld];
+            }
+            let v = if beta == 0.0 {
+                alpha * s
+            } else {
+                alpha * s + beta * c.at(i, j)
+            };
+            *c.at_mut(i, j) = v;
+            *c.at_mut(j, i) = v;
+        }
+    }
+    Ok(())
+}
+
+/// Lower Cholesky factor `A = L Lᵀ` in place (the strict upper triangle is zeroed).
+/// Only the lower triangle is read. A pivot `≤ tol` (absolute), NaN included, fails with
+/// `NotPositiveDefinite`; the block is then left partly factored (callers treat it as
+/// garbage).
+pub fn cholesky_in_place(a: MatMut<'_>, tol: f64) -> Result<()> {
+    let n = a.nrows;
+    ensure(a.ncols == n, "strided cholesky: matrix must be square")?;
+    let ld = a.ld;
+    for j in 0..n {
+        // Left-looking: column j minus the contributions of columns 0..j.
+        let mut d = a.data[j + j * ld];
+        for p in 0..j {
+            let l = a.data[j + p * ld];
+            d -= l * l;
+        }
+        if d.is_nan() || d <= tol {
+            return Err(LinalgError::NotPositiveDefinite { pivot: j });
+        }
+        let s = d.sqrt();
+        a.data[j + j * ld] = s;
+        for p in 0..j {
+            let ljp = a.data[j + p * ld];
+            let (head, tail) = a.data.split_at_mut(j * ld);
+            let src = &head[p * ld + j + 1..p * ld + n];
+            let dst = &mut tail[j + 1..n];
+            axpy(-ljp, src, dst);
+        }
+        let inv = 1.0 / s;
+        for x in &mut a.data[j * ld + j + 1..j * ld + n] {
+            *x *= inv;
+        }
+        for i in 0..j {
+            a.data[i + j * ld] = 0.0;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L Lᵀ X = B` in place for a lower Cholesky factor `L` (`n × n`) and `B`
+/// (`n × p`).
+pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
+    let n = l.nrows;
+    ensure(
+        l.ncols == n && b.nrows == n,
+        "strided cholesky solve: shapes",
+    )?;
+    for c in 0..b.ncols {
+        let x = b.col_mut(c);
+        // L y = b (column-oriented: subtract each solved entry times its column).
+        for j in 0..n {
+            let lj = l.col(j);
+            let v = x[j] / lj[j];
+            x[j] = v;
+            axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
+        }
+        // Lᵀ x = y (row-oriented: dot with the column of L below the diagonal).
+        for j in (0..n).rev() {
+            let lj = l.col(j);
+            let v = (x[j] - dot(&lj[j + 1..], &x[j + 1..])) / lj[j];
+            x[j] = v;
+        }
+    }
+    Ok(())
+}
+
+/// `A⁻¹` from the lower Cholesky factor `L` of `A` (`out` is `n × n`, exactly
+/// symmetric).
+pub fn cholesky_inverse(l: MatRef<'_>, mut out: MatMut<'_>) -> Result<()> {
+    let n = l.nrows;
+    ensure(
+        l.ncols == n && out.nrows == n && out.ncols == n,
+        "strided cholesky inverse: shapes",
+    )?;
+    // Column c of A⁻¹ only needs rows c..n of L⁻¹ e_c; fill the lower triangle, mirror.
+    for c in 0..n {
+        let x = out.col_mut(c);
+        x.fill(0.0);
+        x[c] = 1.0;
+        for j in c..n {
+            let lj = l.col(j);
+            let v = x[j] / lj[j];
+            x[j] = v;
+            axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
+        }
+        for j in (c..n).rev() {
+            let lj = l.col(j);
+            let v = (x[j] - dot(&lj[j + 1..], &x[j + 1..])) / lj[j];
+            x[j] = v;
+        }
+    }
+    for c in 0..n {
+        for i in c + 1..n {
+            let v = out.at(i, c);
+            *out.at_mut(c, i) = v;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rnd(r: usize, c: usize, seed: u64) -> DMatrix<f64> {
+        let mut s = seed;
+        DMatrix::from_fn(r, c, |_, _| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        })
+    }
+
+    #[test]
+    fn gemm_matches_nalgebra_for_every_op_and_shape() {
+        for (m, n, k) in [
+            (1, 1, 1),
+            (1, 6, 6),
+            (3, 2, 7),
+            (6, 6, 6),
+            (17, 12, 17),
+            (5, 1, 9),
+        ] {
+            for (oa, ob) in [
+                (Op::N, Op::N),
+                (Op::N, Op::T),
+                (Op::T, Op::N),
+                (Op::T, Op::T),
+            ] {
+                let a = match oa {
+                    Op::N => rnd(m, k, 1),
+                    Op::T => rnd(k, m, 1),
+                };
+                let b = match ob {
+                    Op::N => rnd(k, n, 2),
+                    Op::T => rnd(n, k, 2),
+                };
+                let opa = if oa == Op::N {
+                    a.clone()
+                } else {
+                    a.transpose()
+                };
+                let opb = if ob == Op::N {
+                    b.clone()
+                } else {
+                    b.transpose()
+                };
+                let c0 = rnd(m + 2, n + 1, 3);
+                let mut c = c0.clone();
+                let blk = MatMut::from(&mut c).block(1, 1, m, n);
+                gemm(0.5, MatRef::from(&a), oa, MatRef::from(&b), ob, -2.0, blk).unwrap();
+                let want = (&opa * &opb) * 0.5 - c0.view((1, 1), (m, n)) * 2.0;
+                assert!((c.view((1, 1), (m, n)) - &want).norm() < 1e-13);
+                // Entries outside the block are untouched.
+                assert_eq!(c.row(0), c0.row(0));
+                assert_eq!(c.column(0), c0.column(0));
+            }
+        }
+    }
+
+    #[test]
+    fn cholesky_solve_and_inverse() {
+        let n = 9;
+        let a = rnd(n, n, 5);
+        let spd = &a * a.transpose() + DMatrix::identity(n, n);
+        let mut l = DMatrix::zeros(n + 3, n);
+        MatMut::from(&mut l)
+            .top(n)
+            .copy_from(MatRef::from(&spd))
+            .unwrap();
+        cholesky_in_place(MatMut::from(&mut l).top(n), 0.0).unwrap();
+        let lv = l.rows(0, n).into_owned();
+        assert!((&lv * lv.transpose() - &spd).norm() < 1e-12);
+        let mut inv = DMatrix::zeros(n, n);
+        cholesky_inverse(MatRef::from(&l).top(n), MatMut::from(&mut inv)).unwrap();
+        assert!((&inv * &spd - DMatrix::<f64>::identity(n, n)).norm() < 1e-11);
+        assert_eq!(inv, inv.transpose());
+        let rhs = rnd(n, 2, 8);
+        let mut x = rhs.clone();
+        cholesky_solve_in_place(MatRef::from(&l).top(n), MatMut::from(&mut x)).unwrap();
+        assert!((&spd * &x - &rhs).norm() < 1e-11);
+        let mut bad = -DMatrix::<f64>::identity(2, 2);
+        assert!(cholesky_in_place(MatMut::from(&mut bad), 0.0).is_err());
+    }
+
+    #[test]
+    fn short_slices_are_rejected() {
+        let v = [0.0; 5];
+        assert!(MatRef::new(&v, 2, 3, 2).is_err());
+        assert!(MatRef::new(&v, 2, 3, 1).is_err());
+        assert!(MatRef::new(&v, 1, 3, 2).is_ok());
+    }
+}
