@@ -24,7 +24,7 @@ use nalgebra::{DMatrix, DVector};
 use strata_dynamics::{self as dynamics, Data, Model};
 use strata_linalg::modal::ModalDamping;
 use strata_linalg::strided::{self, MatMut, MatRef};
-use strata_linalg::{gemm, Op};
+use strata_linalg::Op;
 
 /// Default of [`ControllerConfig::coupling_limit`].
 pub const DEFAULT_COUPLING_LIMIT: f64 = 100.0;
@@ -856,8 +856,24 @@ impl Controller {
             let hl = &self.hierarchy.levels[li];
             lvl.rank = hl.rank;
             lvl.kinetic = hl.kinetic;
-            gemm(1.0, &hl.j, Op::N, qd, Op::N, 0.0, &mut lvl.x_dot)?;
-            gemm(1.0, &hl.j, Op::N, &hl.qd_share, Op::N, 0.0, &mut lvl.kappa)?;
+            strided::gemm(
+                1.0,
+                MatRef::from(&hl.j),
+                Op::N,
+                MatRef::from(qd),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.x_dot),
+            )?;
+            strided::gemm(
+                1.0,
+                MatRef::from(&hl.j),
+                Op::N,
+                MatRef::from(&hl.qd_share),
+                Op::N,
+                0.0,
+                MatMut::from(&mut lvl.kappa),
+            )?;
             lvl.w.copy_from(&lvl.x_dot);
             lvl.w -= &lvl.kappa;
             if let Some(zeta) = lvl.damping_ratio {
@@ -903,14 +919,14 @@ impl Controller {
                     }
                 }
             }
-            gemm(
+            strided::gemm(
                 1.0,
-                &lvl.k_quad,
+                MatRef::from(&lvl.k_quad),
                 Op::N,
-                &lvl.diff,
+                MatRef::from(&lvl.diff),
                 Op::N,
                 0.0,
-                &mut lvl.grad,
+                MatMut::from(&mut lvl.grad),
             )?;
             let mut v = 0.5 * lvl.diff.dot(&lvl.grad);
             for b in &lvl.blocks {
@@ -954,14 +970,14 @@ impl Controller {
                 lvl.w_hat.copy_from(&lvl.w);
                 lvl.w_hat.axpy(lvl.drift_gain, &lvl.tmp_m2, 1.0);
                 // flow(β) = κᵀDκ + β ŵᵀ(Dκ − ∇V)
-                gemm(
+                strided::gemm(
                     1.0,
-                    &lvl.damping,
+                    MatRef::from(&lvl.damping),
                     Op::N,
-                    &lvl.kappa,
+                    MatRef::from(&lvl.kappa),
                     Op::N,
                     0.0,
-                    &mut lvl.tmp_m,
+                    MatMut::from(&mut lvl.tmp_m),
                 )?;
                 let base = lvl.kappa.dot(&lvl.tmp_m);
                 lvl.tmp_m -= &lvl.grad;
@@ -1017,24 +1033,24 @@ impl Controller {
             }
             // F = −∇V − D x̂̇   (x̂̇ = ẋ without tank)
             lvl.force.copy_from(&lvl.grad);
-            gemm(
+            strided::gemm(
                 -1.0,
-                &lvl.damping,
+                MatRef::from(&lvl.damping),
                 Op::N,
-                &lvl.x_hat_dot,
+                MatRef::from(&lvl.x_hat_dot),
                 Op::N,
                 -1.0,
-                &mut lvl.force,
+                MatMut::from(&mut lvl.force),
             )?;
             if lvl.tanked {
-                gemm(
+                strided::gemm(
                     1.0,
-                    &lvl.damping,
+                    MatRef::from(&lvl.damping),
                     Op::N,
-                    &lvl.x_hat_dot,
+                    MatRef::from(&lvl.x_hat_dot),
                     Op::N,
                     0.0,
-                    &mut lvl.tmp_m,
+                    MatMut::from(&mut lvl.tmp_m),
                 )?;
                 lvl.flow = lvl.x_hat_dot.dot(&lvl.tmp_m) + lvl.beta * lvl.w_hat.dot(&lvl.force);
                 flow_sum += lvl.flow;

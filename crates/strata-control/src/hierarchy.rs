@@ -689,16 +689,12 @@ fn level_basis(
                 }
             }
         } else {
-            gemm(
+            strided::gemm_tn_symmetric(
                 1.0,
                 MatRef::from(&lvl.jt),
-                Op::T,
                 MatRef::from(&lvl.at),
-                Op::N,
-                0.0,
                 MatMut::from(&mut lvl.phi),
             )?;
-            symmetrize(MatMut::from(&mut lvl.phi));
         }
     }
     if remaining == 0 {
@@ -733,14 +729,12 @@ fn level_basis(
                     MatMut::from(&mut lvl.wt).left(m),
                 )?;
             }
-            // G = W Jᵀ
-            gemm(
+            // G = W Jᵀ (= J N Jᵀ), exactly symmetric so round-off cannot make the
+            // pivoting asymmetric.
+            strided::gemm_tn_symmetric(
                 1.0,
                 MatRef::from(&lvl.wt).left(m),
-                Op::T,
                 MatRef::from(&lvl.jt),
-                Op::N,
-                0.0,
                 MatMut::from(&mut lvl.g).block(0, 0, m, m),
             )?;
             // Scale of the unprojected task, max_a ‖J_a‖² · max diag(M⁻¹): within a
@@ -757,8 +751,6 @@ fn level_basis(
     };
     let k = match kind {
         BasisKind::Projected => {
-            // Symmetrised so round-off cannot make the pivoting asymmetric.
-            symmetrize(MatMut::from(&mut lvl.g).block(0, 0, d, d));
             pivoted_cholesky(&lvl.g, d, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm)
         }
         // Exactly `remaining` directions are left; the tolerance only guards against

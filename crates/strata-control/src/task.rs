@@ -262,15 +262,14 @@ impl Task for JointCombination {
         mut j: DMatrixViewMut<'_, f64>,
         mut jd: DMatrixViewMut<'_, f64>,
     ) -> Result<()> {
+        // x = W q, column by column of W (contiguous); J = W, J̇ = 0.
         let q = data.q();
-        for (r, xr) in x.iter_mut().enumerate().take(self.weights.nrows()) {
-            *xr = self
-                .weights
-                .row(r)
-                .iter()
-                .zip(q.iter())
-                .map(|(w, q)| w * q)
-                .sum();
+        let m = self.weights.nrows();
+        x[..m].fill(0.0);
+        for (wc, &qc) in self.weights.as_slice().chunks(m.max(1)).zip(q.iter()) {
+            for (xr, w) in x[..m].iter_mut().zip(wc) {
+                *xr += w * qc;
+            }
         }
         j.copy_from(&self.weights);
         jd.fill(0.0);

@@ -242,16 +242,12 @@ impl ModalDamping {
                 0.0,
                 MatMut::new(&mut self.t, m, m, m)?,
             )?;
-            strided::gemm(
+            strided::gemm_tn_symmetric(
                 1.0,
                 MatRef::new(&self.u, m, m, m)?,
-                crate::Op::T,
                 MatRef::new(&self.t, m, m, m)?,
-                crate::Op::N,
-                0.0,
                 MatMut::new(&mut self.b, m, m, m)?,
             )?;
-            symmetrize(&mut self.b, m);
         } else {
             self.u.fill(0.0);
             for i in 0..m {
@@ -279,7 +275,8 @@ impl ModalDamping {
         if smax.is_nan() || smax <= 0.0 {
             return Err(LinalgError::NotPositiveSemidefinite { index: 0 });
         }
-        // T = R U diag(sqrt(2ζ / sqrt(s))), D = T Tᵀ.
+        // T = R U diag(sqrt(2ζ / sqrt(s))), D = T Tᵀ = Sᵀ S with S = Tᵀ (row j of S is
+        // column j of T), so D is a symmetric product of contiguous columns.
         for j in 0..m {
             let s = self.b[j + j * m];
             if s < -crate::eigen::PSD_REL_TOL * smax {
@@ -287,31 +284,18 @@ impl ModalDamping {
             }
             let g = (2.0 * zeta / s.max(MODAL_FLOOR * smax).sqrt()).sqrt();
             let uj = &self.u[j * m..j * m + m];
-            let tj = &mut self.t[j * m..j * m + m];
-            if self.r_diagonal {
-                for i in 0..m {
-                    tj[i] = rs[i + i * m] * uj[i] * g;
-                }
-            } else {
-                for i in 0..m {
+            for i in 0..m {
+                let tij = if self.r_diagonal {
+                    rs[i + i * m] * uj[i]
+                } else {
                     // (R u_j)_i = Σ_{l ≤ i} R_il u_lj
-                    let mut acc = 0.0;
-                    for l in 0..=i {
-                        acc += rs[i + l * m] * uj[l];
-                    }
-                    tj[i] = acc * g;
-                }
+                    (0..=i).map(|l| rs[i + l * m] * uj[l]).sum::<f64>()
+                };
+                self.t[j + i * m] = tij * g;
             }
         }
-        let t = MatRef::new(&self.t, m, m, m)?;
-        strided::gemm(1.0, t, crate::Op::N, t, crate::Op::T, 0.0, d.reborrow())?;
-        for c in 0..m {
-            for i in c + 1..m {
-                let v = 0.5 * (d.at(i, c) + d.at(c, i));
-                *d.at_mut(i, c) = v;
-                *d.at_mut(c, i) = v;
-            }
-        }
+        let st = MatRef::new(&self.t, m, m, m)?;
+        strided::gemm_tn_symmetric(1.0, st, st, d.reborrow())?;
         Ok(())
     }
 }
@@ -323,6 +307,20 @@ fn symmetrize(a: &mut [f64], m: usize) {
             a[i + c * m] = v;
             a[c + i * m] = v;
         }
+    }
+}
+
+/// The plane rotation of [`rotate`] on columns `x`, `y`, also writing the results to
+/// `sx`, `sy` (all of one length).
+#[inline]
+fn rotate_into(x: &mut [f64], y: &mut [f64], s: f64, tau: f64, sx: &mut [f64], sy: &mut [f64]) {
+    for (((xi, yi), ox), oy) in x.iter_mut().zip(y.iter_mut()).zip(sx).zip(sy) {
+        let (a, b) = (*xi, *yi);
+        let (na, nb) = (a - s * (b + tau * a), b + s * (a - tau * b));
+        *xi = na;
+        *yi = nb;
+        *ox = na;
+        *oy = nb;
     }
 }
 
@@ -388,22 +386,25 @@ fn jacobi_to_tolerance(
                 let s = t * c;
                 let tau = s / (1.0 + c);
                 // A ← A J on columns p, q (contiguous) ...
+                let (sp, sq) = scratch[..2 * m].split_at_mut(m);
                 {
                     let (cp, cq) = two_columns(a, m, p, q);
-                    rotate(cp, cq, s, tau);
+                    rotate_into(cp, cq, s, tau, sp, sq);
                 }
-                a[p + p * m] = app - t * apq;
-                a[q + q * m] = aqq + t * apq;
-                a[p + q * m] = 0.0;
-                a[q + p * m] = 0.0;
-                // ... and A ← Jᵀ A: by symmetry rows p, q become the new columns p, q.
-                let (sp, sq) = scratch[..2 * m].split_at_mut(m);
-                sp.copy_from_slice(&a[p * m..p * m + m]);
-                sq.copy_from_slice(&a[q * m..q * m + m]);
+                sp[p] = app - t * apq;
+                sq[q] = aqq + t * apq;
+                sp[q] = 0.0;
+                sq[p] = 0.0;
+                // ... and A ← Jᵀ A: by symmetry rows p, q become the new columns p, q
+                // (which the rotation also left in sp, sq).
                 for (col, (&xp, &xq)) in a.chunks_exact_mut(m).zip(sp.iter().zip(sq.iter())) {
                     col[p] = xp;
                     col[q] = xq;
                 }
+                a[p + p * m] = sp[p];
+                a[q + q * m] = sq[q];
+                a[q + p * m] = 0.0;
+                a[p + q * m] = 0.0;
                 let (vp, vq) = two_columns(v, m, p, q);
                 rotate(vp, vq, s, tau);
             }

@@ -388,19 +388,19 @@ pub fn gemm(
             // Rows in register blocks of 8, then 4, 2, 1.
             let mut r0 = 0;
             while r0 + 8 <= m {
-                gemm_block::<8>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                gemm_block::<8>(alpha, a, b, op_b, beta, &mut c, k, r0);
                 r0 += 8;
             }
             if r0 + 4 <= m {
-                gemm_block::<4>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                gemm_block::<4>(alpha, a, b, op_b, beta, &mut c, k, r0);
                 r0 += 4;
             }
             if r0 + 2 <= m {
-                gemm_block::<2>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                gemm_block::<2>(alpha, a, b, op_b, beta, &mut c, k, r0);
                 r0 += 2;
             }
             if r0 < m {
-                gemm_block::<1>(alpha, a, b, op_b, beta, &mut c, k, r0, r0);
+                gemm_block::<1>(alpha, a, b, op_b, beta, &mut c, k, r0);
             }
         }
         (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, &mut c),
@@ -417,9 +417,9 @@ fn store(cij: &mut f64, alpha: f64, s: f64, beta: f64) {
     };
 }
 
-/// Rows `r0..r0 + R` of `c = α a op(b) + β c`, each column accumulated in `R`
-/// registers over the contiguous `R`-row pieces of the columns of `a`; only rows
-/// `≥ store_from` are written.
+/// Rows `r0..r0 + R` of `c = α a op(b) + β c`, accumulated in registers over the
+/// contiguous `R`-row pieces of the columns of `a`, two columns of `c` at a time (each
+/// piece of `a` is loaded once for both).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn gemm_block<const R: usize>(
@@ -431,13 +431,30 @@ fn gemm_block<const R: usize>(
     c: &mut MatMut<'_>,
     k: usize,
     r0: usize,
-    store_from: usize,
 ) {
-    let skip = store_from - r0;
-    for j in 0..c.ncols {
+    let n = c.ncols;
+    let mut j = 0;
+    // Column l of a starts at l · ld; its rows r0..r0 + R are the first R entries of the
+    // l-th chunk of a.data[r0..] (every column has at least R entries from r0).
+    if op_b == Op::N {
+        while j + 2 <= n {
+            let (mut acc0, mut acc1) = ([0.0; R], [0.0; R]);
+            let b0 = &b.data[j * b.ld..j * b.ld + k];
+            let b1 = &b.data[(j + 1) * b.ld..(j + 1) * b.ld + k];
+            for ((al, &x0), &x1) in a.data[r0..].chunks(a.ld).zip(b0).zip(b1) {
+                let al: &[f64; R] = al[..R].try_into().expect("block of R rows");
+                for t in 0..R {
+                    acc0[t] += al[t] * x0;
+                    acc1[t] += al[t] * x1;
+                }
+            }
+            store_block(c, r0, j, alpha, beta, &acc0);
+            store_block(c, r0, j + 1, alpha, beta, &acc1);
+            j += 2;
+        }
+    }
+    while j < n {
         let mut acc = [0.0; R];
-        // Column l of a starts at l · ld; its rows r0..r0 + R are the first R entries of
-        // the l-th chunk of a.data[r0..] (every column has at least R entries from r0).
         let cols = a.data[r0..].chunks(a.ld);
         match op_b {
             Op::N => {
@@ -458,36 +475,76 @@ fn gemm_block<const R: usize>(
                 }
             }
         }
-        let start = r0 + j * c.ld;
-        let cj: &mut [f64; R] = (&mut c.data[start..start + R])
-            .try_into()
-            .expect("block of R rows");
-        if skip == 0 {
-            if beta == 0.0 {
-                for t in 0..R {
-                    cj[t] = alpha * acc[t];
-                }
-            } else {
-                for t in 0..R {
-                    cj[t] = alpha * acc[t] + beta * cj[t];
-                }
-            }
-        } else {
-            for t in skip..R {
-                cj[t] = if beta == 0.0 {
-                    alpha * acc[t]
-                } else {
-                    alpha * acc[t] + beta * cj[t]
-                };
-            }
+        store_block(c, r0, j, alpha, beta, &acc);
+        j += 1;
+    }
+}
+
+#[inline(always)]
+fn store_block<const R: usize>(
+    c: &mut MatMut<'_>,
+    r0: usize,
+    j: usize,
+    alpha: f64,
+    beta: f64,
+    acc: &[f64; R],
+) {
+    let start = r0 + j * c.ld;
+    let cj: &mut [f64; R] = (&mut c.data[start..start + R])
+        .try_into()
+        .expect("block of R rows");
+    if beta == 0.0 {
+        for t in 0..R {
+            cj[t] = alpha * acc[t];
+        }
+    } else {
+        for t in 0..R {
+            cj[t] = alpha * acc[t] + beta * cj[t];
         }
     }
 }
 
-/// `c = α aᵀ op(b) + β c`: each entry a dot of a contiguous column of `a`.
+/// `(x·y0, x·y1)`, loading `x` once (four partial sums each).
+#[inline]
+fn dot2(x: &[f64], y0: &[f64], y1: &[f64]) -> (f64, f64) {
+    let n = x.len().min(y0.len()).min(y1.len());
+    let (xc, xr) = x[..n].as_chunks::<4>();
+    let (y0c, y0r) = y0[..n].as_chunks::<4>();
+    let (y1c, y1r) = y1[..n].as_chunks::<4>();
+    let (mut s0, mut s1) = ([0.0; 4], [0.0; 4]);
+    for ((a, b0), b1) in xc.iter().zip(y0c).zip(y1c) {
+        for t in 0..4 {
+            s0[t] += a[t] * b0[t];
+            s1[t] += a[t] * b1[t];
+        }
+    }
+    let mut t0 = (s0[0] + s0[2]) + (s0[1] + s0[3]);
+    let mut t1 = (s1[0] + s1[2]) + (s1[1] + s1[3]);
+    for ((a, b0), b1) in xr.iter().zip(y0r).zip(y1r) {
+        t0 += a * b0;
+        t1 += a * b1;
+    }
+    (t0, t1)
+}
+
+/// `c = α aᵀ op(b) + β c`: each entry a dot of a contiguous column of `a` (with
+/// `op(b) = b`, two columns of `b` per pass over a column of `a`).
 #[inline]
 fn gemm_dots(alpha: f64, a: MatRef<'_>, b: MatRef<'_>, op_b: Op, beta: f64, c: &mut MatMut<'_>) {
-    for j in 0..c.ncols {
+    let n = c.ncols;
+    let mut j = 0;
+    if op_b == Op::N {
+        while j + 2 <= n {
+            let (b0, b1) = (b.col(j), b.col(j + 1));
+            for i in 0..c.nrows {
+                let (s0, s1) = dot2(a.col(i), b0, b1);
+                store(c.at_mut(i, j), alpha, s0, beta);
+                store(c.at_mut(i, j + 1), alpha, s1, beta);
+            }
+            j += 2;
+        }
+    }
+    while j < n {
         for i in 0..c.nrows {
             let ai = a.col(i);
             let s = match op_b {
@@ -502,7 +559,45 @@ fn gemm_dots(alpha: f64, a: MatRef<'_>, b: MatRef<'_>, op_b: Op, beta: f64, c: &
             };
             store(c.at_mut(i, j), alpha, s, beta);
         }
+        j += 1;
     }
+}
+
+/// `c ← α aᵀ b` for a product known to be symmetric (`aᵀ b = bᵀ a`, e.g. `b = a` or
+/// `b = S a` with `S` symmetric): only the lower triangle is computed (half the dots),
+/// then mirrored, so `c` is exactly symmetric. `a`, `b` are `k × m`, `c` is `m × m`.
+pub fn gemm_tn_symmetric(
+    alpha: f64,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    mut c: MatMut<'_>,
+) -> Result<()> {
+    let m = a.ncols;
+    ensure(
+        b.ncols == m && b.nrows == a.nrows && c.nrows == m && c.ncols == m,
+        "symmetric gemm: shapes",
+    )?;
+    for j in 0..m {
+        let bj = b.col(j);
+        let mut i = j;
+        while i + 2 <= m {
+            // Rows i, i + 1 of column j: two columns of a against one of b.
+            let (s0, s1) = dot2(bj, a.col(i), a.col(i + 1));
+            *c.at_mut(i, j) = alpha * s0;
+            *c.at_mut(i + 1, j) = alpha * s1;
+            i += 2;
+        }
+        if i < m {
+            *c.at_mut(i, j) = alpha * dot(a.col(i), bj);
+        }
+    }
+    for j in 0..m {
+        for i in j + 1..m {
+            let v = c.at(i, j);
+            *c.at_mut(j, i) = v;
+        }
+    }
+    Ok(())
 }
 
 /// `c ← α a aᵀ + β c` for the lower triangle, mirrored to the upper one (so `c` is
@@ -594,14 +689,15 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
 }
 
 /// `A⁻¹` from the lower Cholesky factor `L` of `A` (`out` is `n × n`, exactly
-/// symmetric).
+/// symmetric): `L⁻¹` by column-oriented forward substitution into `out`, then
+/// `A⁻¹ = L⁻ᵀ L⁻¹` as dots of the contiguous columns of `L⁻¹`, in place.
 pub fn cholesky_inverse(l: MatRef<'_>, mut out: MatMut<'_>) -> Result<()> {
     let n = l.nrows;
     ensure(
         l.ncols == n && out.nrows == n && out.ncols == n,
         "strided cholesky inverse: shapes",
     )?;
-    // Column c of A⁻¹ only needs rows c..n of L⁻¹ e_c; fill the lower triangle, mirror.
+    // X = L⁻¹ (lower triangular): column c solves L x = e_c from row c on.
     for c in 0..n {
         let x = out.col_mut(c);
         x.fill(0.0);
@@ -612,16 +708,26 @@ pub fn cholesky_inverse(l: MatRef<'_>, mut out: MatMut<'_>) -> Result<()> {
             x[j] = v;
             axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
         }
-        for j in (c..n).rev() {
-            let lj = l.col(j);
-            let v = (x[j] - dot(&lj[j + 1..], &x[j + 1..])) / lj[j];
-            x[j] = v;
+    }
+    // (Xᵀ X)_ij = Σ_{r ≥ i} X_ri X_rj for i ≥ j reads rows ≥ i of columns i and j. The
+    // result goes to the upper triangle (row j, column i), which no later dot reads
+    // (they read rows ≥ i' ≥ j' > j of any column, or, for j' = j, rows > j); the
+    // diagonal X_jj is overwritten only after every dot that reads it. Then mirrored.
+    for j in 0..n {
+        for i in j..n {
+            let s = {
+                let xi = &out.as_ref().col(i)[i..];
+                let xj = &out.as_ref().col(j)[i..];
+                dot(xi, xj)
+            };
+            // Store in the upper triangle (row j, column i): not read again.
+            *out.at_mut(j, i) = s;
         }
     }
-    for c in 0..n {
-        for i in c + 1..n {
-            let v = out.at(i, c);
-            *out.at_mut(c, i) = v;
+    for j in 0..n {
+        for i in j + 1..n {
+            let v = out.at(j, i);
+            *out.at_mut(i, j) = v;
         }
     }
     Ok(())
@@ -683,6 +789,29 @@ mod tests {
                 assert_eq!(c.row(0), c0.row(0));
                 assert_eq!(c.column(0), c0.column(0));
             }
+        }
+    }
+
+    #[test]
+    fn symmetric_product_matches_full() {
+        for (k, m) in [(1, 1), (17, 12), (6, 5), (3, 7)] {
+            let a = rnd(k, m, 4);
+            let s = {
+                let x = rnd(k, k, 6);
+                &x + x.transpose()
+            };
+            let b = &s * &a;
+            let mut c = DMatrix::zeros(m + 1, m);
+            gemm_tn_symmetric(
+                2.0,
+                MatRef::from(&a),
+                MatRef::from(&b),
+                MatMut::from(&mut c).top(m),
+            )
+            .unwrap();
+            let want = a.transpose() * &b * 2.0;
+            assert!((c.rows(0, m) - &want).norm() < 1e-12 * (1.0 + want.norm()));
+            assert_eq!(c.rows(0, m), c.rows(0, m).transpose());
         }
     }
 
