@@ -272,6 +272,22 @@ impl LevelState {
     pub fn level_energy(&self) -> f64 {
         self.kinetic + self.potential + self.tank
     }
+
+    /// The stiffness the damping design uses (`K_i`, with the tangent stiffness of
+    /// rotations and unilateral springs).
+    pub fn design_stiffness(&self) -> &DMatrix<f64> {
+        &self.k_design
+    }
+
+    /// For a damping ratio: the relative off-diagonal `‖offdiag(UᵀBU)‖_F / ‖B‖_F` left
+    /// by this step's modal design (see [`strata_linalg::modal`]); 0 otherwise.
+    pub fn damping_design_residual(&self) -> f64 {
+        if self.damping_ratio.is_some() {
+            self.damping_design.last_residual()
+        } else {
+            0.0
+        }
+    }
 }
 
 /// A hierarchical impedance controller (classical, local tanks or global tank).
