@@ -19,8 +19,11 @@
 //! cyclic Jacobi to [`MODAL_TOL`]. A warm design runs at most [`TRACKING_SWEEPS`] sweep(s)
 //! (configurable), so a control step costs the same every cycle. Jacobi converges
 //! quadratically, so when `B` changes by a relative `δ` per call the off-diagonal left
-//! after the sweep settles at `O(δ²)`: with `δ ≈ 10⁻³` (1 kHz, fast motion) the modal
-//! directions are exact to about `10⁻⁶` and converge further whenever the motion slows.
+//! after the sweep settles at `O(δ²)` for well-separated modes; nearly equal modes (the
+//! two arms of a symmetric robot) are mixed less accurately, but `D` hardly depends on
+//! how such modes are split. Measured on a 17-DOF upper body moving at 0.6–1.3 rad/s per
+//! joint at 1 kHz (`strata-control/tests/damping_design.rs`): `D` within `5·10⁻⁵`
+//! (relative) of the exact design; it converges further whenever the motion slows.
 //! Whatever the residual, `D = T Tᵀ` with `T = R U diag(g)` of full rank, so `D` is
 //! always symmetric positive definite — the passivity arguments only need that.
 //! [`ModalDamping::last_residual`] reports the relative off-diagonal of each design.
