@@ -434,15 +434,16 @@ fn gemm_block<const R: usize>(
 ) {
     let n = c.ncols;
     let mut j = 0;
-    // Column l of a starts at l · ld; its rows r0..r0 + R are the first R entries of the
-    // l-th chunk of a.data[r0..] (every column has at least R entries from r0).
+    // Rows r0..r0 + R of column l of a start at r0 + l · ld. (Explicit offsets rather than
+    // `chunks(ld)`, whose length needs an integer division per call.)
     if op_b == Op::N {
         while j + 2 <= n {
             let (mut acc0, mut acc1) = ([0.0; R], [0.0; R]);
             let b0 = &b.data[j * b.ld..j * b.ld + k];
             let b1 = &b.data[(j + 1) * b.ld..(j + 1) * b.ld + k];
-            for ((al, &x0), &x1) in a.data[r0..].chunks(a.ld).zip(b0).zip(b1) {
-                let al: &[f64; R] = al[..R].try_into().expect("block of R rows");
+            for (l, (&x0, &x1)) in b0.iter().zip(b1).enumerate() {
+                let off = r0 + l * a.ld;
+                let al: &[f64; R] = a.data[off..off + R].try_into().expect("block of R rows");
                 for t in 0..R {
                     acc0[t] += al[t] * x0;
                     acc1[t] += al[t] * x1;
@@ -455,24 +456,15 @@ fn gemm_block<const R: usize>(
     }
     while j < n {
         let mut acc = [0.0; R];
-        let cols = a.data[r0..].chunks(a.ld);
-        match op_b {
-            Op::N => {
-                for (al, &blj) in cols.zip(&b.data[j * b.ld..j * b.ld + k]) {
-                    let al: &[f64; R] = al[..R].try_into().expect("block of R rows");
-                    for t in 0..R {
-                        acc[t] += al[t] * blj;
-                    }
-                }
-            }
-            Op::T => {
-                for (al, brow) in cols.zip(b.data[j..].chunks(b.ld)).take(k) {
-                    let blj = brow[0];
-                    let al: &[f64; R] = al[..R].try_into().expect("block of R rows");
-                    for t in 0..R {
-                        acc[t] += al[t] * blj;
-                    }
-                }
+        for l in 0..k {
+            let blj = match op_b {
+                Op::N => b.data[l + j * b.ld],
+                Op::T => b.data[j + l * b.ld],
+            };
+            let off = r0 + l * a.ld;
+            let al: &[f64; R] = a.data[off..off + R].try_into().expect("block of R rows");
+            for t in 0..R {
+                acc[t] += al[t] * blj;
             }
         }
         store_block(c, r0, j, alpha, beta, &acc);
