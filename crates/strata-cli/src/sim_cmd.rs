@@ -188,6 +188,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
     let opts = StudyOptions {
+        threads: 0,
         kinds,
         mode,
         compare_modes: false,
@@ -212,6 +213,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
             (None, _) => PathBuf::from("out").join(name),
         };
         let opts = StudyOptions {
+            threads: 0,
             kinds: vec![
                 ControllerKind::Classical,
                 ControllerKind::LocalTanks,

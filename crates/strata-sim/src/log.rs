@@ -72,10 +72,9 @@ impl Log {
     }
 }
 
-/// Shortest round-trip decimal; exponent notation for very small or large magnitudes.
+/// Shortest round-trip decimal (exponent notation for very small or large magnitudes),
+/// via `ryu`.
 pub fn push_number(s: &mut String, x: f64) {
-    use std::fmt::Write as _;
-    let a = x.abs();
     if x == 0.0 {
         s.push('0');
     } else if !x.is_finite() {
@@ -86,10 +85,9 @@ pub fn push_number(s: &mut String, x: f64) {
         } else {
             "-inf"
         });
-    } else if (1e-4..1e15).contains(&a) {
-        let _ = write!(s, "{x}");
     } else {
-        let _ = write!(s, "{x:e}");
+        let mut b = ryu::Buffer::new();
+        s.push_str(b.format_finite(x));
     }
 }
 

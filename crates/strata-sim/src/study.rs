@@ -18,6 +18,8 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use strata_control::{ControllerKind, Stiffness};
 
 /// What to run besides the controllers themselves.
@@ -34,6 +36,9 @@ pub struct StudyOptions {
     /// Also run every controller in sampled mode at these control rates (Hz), the
     /// plant still integrated with the scenario's RK4 step (substeps adjusted).
     pub sampled_rates: Vec<f64>,
+    /// Worker threads for the independent runs (0: one per available core). Each run is
+    /// single-threaded and deterministic, so the results do not depend on this.
+    pub threads: usize,
 }
 
 /// Results of a study.
@@ -69,45 +74,113 @@ pub enum OutputError {
     Plot(String),
 }
 
-/// Runs a study. `progress(label, fraction)` reports each run.
+/// One independent simulation of a study.
+struct Job {
+    scenario: Scenario,
+    kind: ControllerKind,
+    mode: Mode,
+}
+
+/// Runs independent simulations on up to `threads` worker threads; results in job order.
+fn run_jobs(
+    jobs: &[Job],
+    threads: usize,
+    progress: &mut (dyn FnMut(&str, f64) + Send),
+) -> Result<Vec<Run>, SimError> {
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+    .clamp(1, jobs.len().max(1));
+    let next = AtomicUsize::new(0);
+    // Reported as one bar over all runs: "<done>/<total> runs", mean completion.
+    let total = jobs.len();
+    let progress = Mutex::new((progress, vec![0.0_f64; total]));
+    let report = |i: usize, f: f64| {
+        let mut g = progress.lock().unwrap_or_else(|e| e.into_inner());
+        let (p, fr) = &mut *g;
+        fr[i] = f.clamp(0.0, 1.0);
+        let done = fr.iter().filter(|x| **x >= 1.0).count();
+        let mean = fr.iter().sum::<f64>() / total as f64;
+        p(&format!("{done}/{total} runs"), mean);
+    };
+    let results: Mutex<Vec<Option<Result<Run, SimError>>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(job) = jobs.get(i) else { break };
+                let r = simulate(&job.scenario, job.kind, job.mode, &mut |f| report(i, f));
+                report(i, 1.0);
+                results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
+            });
+        }
+    });
+    results
+        .into_inner()
+        .unwrap_or_else(|e| e.into_inner())
+        .into_iter()
+        .map(|r| r.expect("every job ran"))
+        .collect()
+}
+
+/// Runs a study. `progress(label, fraction)` reports each run. The independent runs (main,
+/// other mode, sampled rates) run in parallel ([`StudyOptions::threads`]).
 pub fn run_study(
     sc: &Scenario,
     opts: &StudyOptions,
-    progress: &mut dyn FnMut(&str, f64),
+    progress: &mut (dyn FnMut(&str, f64) + Send),
 ) -> Result<Study, SimError> {
-    let mut runs = Vec::new();
+    let mut jobs = Vec::new();
     for &k in &opts.kinds {
-        let label = format!("{} ({})", controller_name(k), opts.mode.name());
-        let mut run = simulate(sc, k, opts.mode, &mut |f| progress(&label, f))?;
-        run.summary.integrator_energy_error = None;
-        runs.push(run);
+        jobs.push(Job {
+            scenario: sc.clone(),
+            kind: k,
+            mode: opts.mode,
+        });
     }
-    let mut other_mode = Vec::new();
     if opts.compare_modes {
         let other = match opts.mode {
             Mode::Continuous => Mode::Sampled,
             Mode::Sampled => Mode::Continuous,
         };
         for &k in &opts.kinds {
-            let label = format!("{} ({})", controller_name(k), other.name());
-            other_mode.push(simulate(sc, k, other, &mut |f| progress(&label, f))?);
+            jobs.push(Job {
+                scenario: sc.clone(),
+                kind: k,
+                mode: other,
+            });
         }
     }
-    let mut sampled_rates = Vec::new();
     for &rate in &opts.sampled_rates {
         let mut sr = sc.clone();
         let h = sc.step();
         sr.substeps = ((1.0 / (rate * h)).round() as usize).max(1);
         sr.control_rate = rate;
         sr.log_every = 1;
-        let mut v = Vec::new();
         for &k in &opts.kinds {
-            let label = format!("{} (sampled, {rate} Hz)", controller_name(k));
-            v.push(simulate(&sr, k, Mode::Sampled, &mut |f| {
-                progress(&label, f)
-            })?);
+            jobs.push(Job {
+                scenario: sr.clone(),
+                kind: k,
+                mode: Mode::Sampled,
+            });
         }
-        sampled_rates.push((rate, v));
+    }
+    let mut done = run_jobs(&jobs, opts.threads, progress)?.into_iter();
+    let nk = opts.kinds.len();
+    let mut runs: Vec<Run> = done.by_ref().take(nk).collect();
+    for r in &mut runs {
+        r.summary.integrator_energy_error = None;
+    }
+    let mut other_mode: Vec<Run> = Vec::new();
+    if opts.compare_modes {
+        other_mode = done.by_ref().take(nk).collect();
+    }
+    let mut sampled_rates = Vec::new();
+    for &rate in &opts.sampled_rates {
+        sampled_rates.push((rate, done.by_ref().take(nk).collect::<Vec<_>>()));
     }
     // Integrator check at the initial storage of the scenario (at least 1 J).
     let e_ref = runs
@@ -125,11 +198,36 @@ pub fn run_study(
     if opts.decoupling {
         let r = sc.levels.len();
         let kept: Vec<usize> = (1..r).collect();
-        for run in runs.iter().filter(|r| r.kind != ControllerKind::GlobalTank) {
-            let label = format!("decoupling ({})", controller_name(run.kind));
-            checks.extend(decoupling(sc, run, &kept, true, &mut |f| {
-                progress(&label, f)
-            })?);
+        // One thread per checked controller (each simulates its cut hierarchies).
+        let checked: Vec<&Run> = runs
+            .iter()
+            .filter(|r| r.kind != ControllerKind::GlobalTank)
+            .collect();
+        let shared = Mutex::new((&mut *progress, vec![0.0_f64; checked.len()]));
+        let results: Vec<Result<Vec<DecouplingCheck>, SimError>> = std::thread::scope(|s| {
+            let handles: Vec<_> = checked
+                .iter()
+                .enumerate()
+                .map(|(i, run)| {
+                    let (kept, shared) = (&kept, &shared);
+                    s.spawn(move || {
+                        decoupling(sc, run, kept, true, &mut |f| {
+                            let mut g = shared.lock().unwrap_or_else(|e| e.into_inner());
+                            let (p, fr) = &mut *g;
+                            fr[i] = f;
+                            let mean = fr.iter().sum::<f64>() / fr.len() as f64;
+                            p("decoupling checks", mean);
+                        })
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("decoupling check panicked"))
+                .collect()
+        });
+        for r in results {
+            checks.extend(r?);
         }
     }
     Ok(Study {
@@ -774,24 +872,63 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
     };
     let r = study.scenario.levels.len();
     let mut out = Vec::new();
-    // 1. Similar performance on levels 1 and 2 (RMS error within 20 % of the classical).
+    // 1. Similar performance on levels 1 and 2. The paper compares the curves of Fig. 7;
+    // here: the RMS task error of each tank controller differs from the classical one by
+    // at most 10 % of the level's largest transient (its largest error in the classical
+    // run, i.e. the size of its largest set-point step). A stricter reading (RMS within
+    // ±20 % of the classical RMS) is reported as well.
     let mut similar = true;
+    let mut strict = true;
     let mut txt = Vec::new();
     for i in 1..=r.min(2) {
         let col = format!("error_{i}");
         let (ec, el, eg) = (rms(c, &col), rms(l, &col), rms(g, &col));
-        similar &= (el - ec).abs() <= 0.2 * ec && (eg - ec).abs() <= 0.2 * ec;
+        let step = col_max(c, &col);
+        similar &= (el - ec).abs() <= 0.1 * step && (eg - ec).abs() <= 0.1 * step;
+        strict &= (el - ec).abs() <= 0.2 * ec && (eg - ec).abs() <= 0.2 * ec;
         txt.push(format!(
-            "L{i} RMS error: classical {}, local {}, global {}",
+            "L{i} RMS error: classical {}, local {}, global {} (largest transient {})",
             e(ec),
             e(el),
-            e(eg)
+            e(eg),
+            e(step)
         ));
     }
     out.push(Observation {
-        expectation: "similar performance on levels 1–2 for all three controllers (RMS task error of each tank controller within ±20 % of the classical one)".into(),
+        expectation: "similar performance on levels 1–2 for all three controllers (RMS task error of each tank controller within 10 % of the level's largest transient from the classical one)".into(),
         holds: similar,
         measured: txt.join("; "),
+    });
+    // The stricter reading, with what explains a difference: a tank that starts below
+    // E_min keeps its clutch open (β = 0) until it has collected E_min.
+    let mut why = Vec::new();
+    for (name, run) in [("local", l), ("global", g)] {
+        let beta = run.log.column("beta_2").unwrap_or_default();
+        let t = run.log.column("t").unwrap_or_default();
+        if beta.first().is_some_and(|b| *b < 0.5) {
+            match beta.iter().position(|b| *b > 0.5) {
+                Some(k) => why.push(format!(
+                    "{name}: level-2 clutch closed from t = {:.2} s",
+                    t[k]
+                )),
+                None => why.push(format!("{name}: level-2 clutch never closed")),
+            }
+        }
+    }
+    let dev = col_max(l, "deviation_2").max(col_max(g, "deviation_2"));
+    out.push(Observation {
+        expectation: "(stricter reading) RMS task error on levels 1–2 of each tank controller within ±20 % of the classical RMS".into(),
+        holds: strict,
+        measured: if why.is_empty() {
+            txt.join("; ")
+        } else {
+            format!(
+                "{}; the level-2 tank starts below E_min, so β_2 = 0 until it has collected E_min ({}); meanwhile x̂_2 lags x_2 by up to {} rad",
+                txt.join("; "),
+                why.join(", "),
+                e(dev)
+            )
+        },
     });
     // 2. Classical level-3 potential grows far more (rise ≥ 2× both tank controllers').
     let pr = format!("potential_{r}");

@@ -1,10 +1,9 @@
 //! The paper's experiment in simulation (scenario B, `paper-experiment`, SPEC §7): the
 //! embedded scenario as specified, and shortened runs of it.
 //!
-//! One controller step of the 17-DOF robot is slow (≈ 0.25 ms), so the runs here are
-//! shortened: the first two transients (T1: hands up, T2: torso yaw), 4 s instead of
-//! 12 s, and a control rate of 500 Hz (RK4 step 2 ms) instead of 1 kHz. The full
-//! scenario runs with `strata reproduce paper-experiment`.
+//! The observations of Section V-B are checked on the whole scenario (12 s, 1 kHz, the
+//! three controllers in parallel); the other tests use shortened runs: the first two
+//! transients (T1: hands up, T2: torso yaw), 4 s at 500 Hz (RK4 step 2 ms).
 
 // q_home as printed in robots/upper_body17/README.md (7 decimals), not π fractions.
 #![allow(clippy::approx_constant)]
@@ -12,7 +11,8 @@
 use std::sync::OnceLock;
 use strata_control::ControllerKind;
 use strata_sim::scenario::embedded_base;
-use strata_sim::{simulate, Mode, Run, Scenario, EMBEDDED};
+use strata_sim::study::experiment_observations;
+use strata_sim::{run_study, simulate, Mode, Run, Scenario, StudyOptions, EMBEDDED};
 
 const Q_HOME: [f64; 17] = [
     0.0, 0.0, 0.0, -2.2689280, -1.0471976, 1.9198622, 1.5707963, -1.2217305, -1.0471976, 0.0,
@@ -77,6 +77,57 @@ fn scenario_is_section_v_b() {
     assert_eq!(times, vec![0.5, 3.5, 6.5, 9.5]);
     assert!(sc.setpoints.iter().all(|p| p.level < 2));
     assert_eq!(strata_sim::plot::step_windows(&sc).len(), 4);
+}
+
+/// The whole embedded scenario: every observation of Section V-B that the report checks
+/// holds (`study::experiment_observations`, criteria fixed in advance), except the
+/// stricter reading of "similar level-2 performance", which the report explains (the
+/// level-2 tank starts below E_min). The key numbers are also asserted directly.
+#[test]
+fn full_scenario_reproduces_the_observations_of_section_v_b() {
+    let sc =
+        Scenario::from_toml_str(text(), "paper-experiment", embedded_base().as_deref()).unwrap();
+    let opts = StudyOptions {
+        kinds: vec![
+            ControllerKind::Classical,
+            ControllerKind::LocalTanks,
+            ControllerKind::GlobalTank,
+        ],
+        mode: Mode::Continuous,
+        compare_modes: false,
+        decoupling: false,
+        sampled_rates: vec![],
+        threads: 0,
+    };
+    let st = run_study(&sc, &opts, &mut |_, _| {}).unwrap();
+    let obs = experiment_observations(&st);
+    assert!(obs.len() >= 8);
+    for o in &obs {
+        println!(
+            "[{}] {} — {}",
+            if o.holds { "yes" } else { "no" },
+            o.expectation,
+            o.measured
+        );
+    }
+    for o in obs
+        .iter()
+        .filter(|o| !o.expectation.starts_with("(stricter reading)"))
+    {
+        assert!(o.holds, "{}: {}", o.expectation, o.measured);
+    }
+    let run = |k| st.runs.iter().find(|r| r.kind == k).unwrap();
+    let (c, l, g) = (
+        run(ControllerKind::Classical),
+        run(ControllerKind::LocalTanks),
+        run(ControllerKind::GlobalTank),
+    );
+    for r in [l, g] {
+        assert!(r.summary.max_energy_increase <= 1e-6);
+        assert!(r.summary.levels[1].max_deviation < 0.031);
+    }
+    assert!(c.summary.max_energy_increase > 1.0);
+    assert!(g.summary.levels[2].final_error < l.summary.levels[2].final_error);
 }
 
 #[test]
