@@ -667,7 +667,90 @@ pub const EMBEDDED: &[(&str, &str)] = &[
         "paper-experiment",
         include_str!("../scenarios/paper-experiment.toml"),
     ),
+    (
+        "paper-experiment-push",
+        include_str!("../scenarios/paper-experiment-push.toml"),
+    ),
+    (
+        "paper-experiment-wall",
+        include_str!("../scenarios/paper-experiment-wall.toml"),
+    ),
 ];
+
+/// Top-level key of a variant scenario naming the scenario it modifies.
+pub const EXTENDS: &str = "extends";
+
+/// Longest chain of `extends` followed (deeper is taken for a cycle).
+const MAX_EXTENDS_DEPTH: usize = 8;
+
+/// The merged table of a variant and the directory its robot path resolves from.
+fn resolve_variant(
+    mut table: toml::Table,
+    origin: &str,
+    base: Option<&Path>,
+    depth: usize,
+) -> Res<(toml::Table, Option<PathBuf>)> {
+    let invalid = |reason: String| ScenarioError::Invalid {
+        origin: origin.to_owned(),
+        at: EXTENDS.into(),
+        reason,
+    };
+    let Some(ext) = table.remove(EXTENDS) else {
+        return Ok((table, base.map(Path::to_path_buf)));
+    };
+    let name = ext
+        .as_str()
+        .ok_or_else(|| invalid("must be an embedded scenario name or a file path".into()))?
+        .to_owned();
+    if depth >= MAX_EXTENDS_DEPTH {
+        return Err(invalid(format!(
+            "more than {MAX_EXTENDS_DEPTH} nested `extends` (a cycle?)"
+        )));
+    }
+    let (text, borigin, bbase) = match EMBEDDED.iter().find(|(n, _)| *n == name) {
+        Some((n, t)) => ((*t).to_owned(), (*n).to_owned(), embedded_base()),
+        None => {
+            let p = base.map_or_else(|| PathBuf::from(&name), |b| b.join(&name));
+            let t = std::fs::read_to_string(&p).map_err(|_| {
+                invalid(format!(
+                    "'{name}' is neither an embedded scenario nor a readable file"
+                ))
+            })?;
+            (
+                t,
+                p.display().to_string(),
+                p.parent().map(Path::to_path_buf),
+            )
+        }
+    };
+    let btable: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ScenarioError::Parse {
+            origin: borigin.clone(),
+            message: e.to_string(),
+        })?;
+    let (mut merged, merged_base) = resolve_variant(btable, &borigin, bbase.as_deref(), depth + 1)?;
+    let own_robot = table.contains_key("robot");
+    merge_tables(&mut merged, table);
+    let robot_base = if own_robot {
+        base.map(Path::to_path_buf)
+    } else {
+        merged_base
+    };
+    Ok((merged, robot_base))
+}
+
+/// `dst ← src`, key by key; tables present in both are merged recursively.
+fn merge_tables(dst: &mut toml::Table, src: toml::Table) {
+    for (k, v) in src {
+        match (dst.get_mut(&k), v) {
+            (Some(toml::Value::Table(d)), toml::Value::Table(s)) => merge_tables(d, s),
+            (_, v) => {
+                dst.insert(k, v);
+            }
+        }
+    }
+}
 
 /// Where embedded scenarios resolve relative URDF paths: the repository root as it was
 /// at build time (`CARGO_MANIFEST_DIR/../..`), if it still exists; else the working
@@ -763,12 +846,28 @@ impl Scenario {
 
     /// Parses and validates TOML text; `origin` names it in errors; `base` resolves
     /// relative URDF paths.
+    ///
+    /// A file with a top-level `extends = "<embedded name or path>"` is a *variant*: the
+    /// scenario it names (a path is relative to `base`) is read first, then every key of
+    /// the variant replaces the base's, tables (`[rates]`, `[robot]`, …) merged key by key,
+    /// arrays (`levels`, `setpoints`, `external`) replaced whole. Relative URDF paths
+    /// resolve where the robot was given.
     pub fn from_toml_str(text: &str, origin: &str, base: Option<&Path>) -> Res<Scenario> {
-        let file: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let parse_err = |e: &dyn std::fmt::Display| ScenarioError::Parse {
             origin: origin.to_owned(),
             message: e.to_string(),
-        })?;
-        Self::from_parsed(file, origin, base)
+        };
+        let table: toml::Table = text.parse().map_err(|e| parse_err(&e))?;
+        if !table.contains_key(EXTENDS) {
+            // Straight from the text, so schema errors keep their line and column.
+            let file: ScenarioFile = toml::from_str(text).map_err(|e| parse_err(&e))?;
+            return Self::from_parsed(file, origin, base);
+        }
+        let (merged, robot_base) = resolve_variant(table, origin, base, 0)?;
+        let file: ScenarioFile = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e| parse_err(&e))?;
+        Self::from_parsed(file, origin, robot_base.as_deref())
     }
 
     /// Validates a parsed file.

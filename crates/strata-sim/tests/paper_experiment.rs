@@ -169,52 +169,99 @@ fn classical_generates_energy_and_loads_level_three() {
     assert!((e1c - e1l).abs() <= 0.2 * e1c, "{e1c} vs {e1l}");
 }
 
-/// SPEC §8: a push on the left hand (30 N forward and 20 N down over 0.8 s, ramped;
-/// 2 s run):
-/// `S(t) − S(0) ≤ ∫ q̇ᵀ τ_ext dt` (the audit signal subtracts ext_work) for both tank
-/// controllers.
+/// `max_t [S(t) − S(0) − ∫₀ᵗ q̇ᵀ τ_ext dt − setpoint work]` over the logged steps: the
+/// port-passivity inequality checked at every step.
+fn worst_port_excess(r: &Run) -> f64 {
+    let col = |c: &str| r.log.column(c).unwrap();
+    let (total, ext, sp) = (col("total"), col("ext_work"), col("setpoint_work"));
+    let s0 = total[0] - ext[0] - sp[0];
+    total
+        .iter()
+        .zip(&ext)
+        .zip(&sp)
+        .map(|((s, w), p)| s - w - p - s0)
+        .fold(f64::MIN, f64::max)
+}
+
+fn embedded(name: &str) -> Scenario {
+    Scenario::embedded(name).unwrap().unwrap()
+}
+
+/// SPEC §8, embedded `paper-experiment-push`: a push on the left hand (30 N forward and
+/// 20 N down over 0.8 s, ramped; 3 s). For both tank controllers
+/// `S(t) − S(0) ≤ ∫ q̇ᵀ τ_ext dt` at every logged step; the classical controller
+/// generates energy on top of the person's work.
 #[test]
 fn push_on_a_hand_keeps_tank_controllers_passive() {
-    let sc = short(
-        2.0,
-        "[[external]]\nstart = 1.0\nend = 1.8\nramp = 0.1\nframe = \"left_hand\"\nforce = [30.0, 0.0, -20.0]\n",
-    );
-    for kind in [ControllerKind::LocalTanks, ControllerKind::GlobalTank] {
+    let sc = embedded("paper-experiment-push");
+    assert_eq!(sc.external.len(), 1);
+    for kind in [
+        ControllerKind::Classical,
+        ControllerKind::LocalTanks,
+        ControllerKind::GlobalTank,
+    ] {
         let r = simulate(&sc, kind, Mode::Continuous, &mut |_| {}).unwrap();
         let s = &r.summary;
+        let excess = worst_port_excess(&r);
         println!(
-            "{kind:?} push: ext_work {:.4} J, max increase {:.3e} J",
+            "{kind:?} push: ext_work {:.4} J, max increase {:.3e} J, max S(t)−S(0)−W(t) {excess:.3e} J",
             s.ext_work, s.max_energy_increase
         );
-        assert!(s.ext_work.abs() > 1e-3);
         let pw = r.log.column("power_ext").unwrap();
         assert!(pw.iter().any(|p| p.abs() > 1e-3));
-        assert!(s.max_energy_increase <= 1e-6, "{}", s.max_energy_increase);
+        assert!(s.ext_work.abs() > 1e-3);
+        if kind == ControllerKind::Classical {
+            assert!(excess > 1.0, "the classical controller generates energy");
+        } else {
+            assert!(excess <= 1e-6, "{excess}");
+            assert!(s.max_energy_increase <= 1e-6, "{}", s.max_energy_increase);
+        }
     }
 }
 
-/// SPEC §8: a stiff wall (10 kN/m, 50 Ns/m) 4 cm above the left hand's target after T1:
-/// the hand presses against it from 0.5 s on (2 s run). Passivity w.r.t. the port (τ_ext, q̇):
-/// `S(t) − S(0) ≤ ∫ q̇ᵀ τ_ext dt + tolerance` (the tolerance covers the integration
-/// error at the contact's kink).
+/// SPEC §8, embedded `paper-experiment-wall`: a stiff wall (10 kN/m, 50 Ns/m) 4 cm below
+/// the left hand's target after T1, so the hand presses against it from ≈ 0.6 s on (3 s).
+/// Port passivity up to the integrator's error at the contact's kink: it shrinks with the
+/// RK4 step (here 16× for a 4× smaller step), so it is not the controller's.
 #[test]
 fn stiff_wall_keeps_tank_controllers_passive() {
-    let sc = short(
-        2.0,
-        "[[external]]\nstart = 0.0\nend = 2.0\nframe = \"left_hand\"\n\
-         wall = { point = [0.0, 0.0, 0.52], normal = [0.0, 0.0, -1.0], stiffness = 10000.0, damping = 50.0 }\n",
-    );
-    for kind in [ControllerKind::LocalTanks, ControllerKind::GlobalTank] {
+    let sc = embedded("paper-experiment-wall");
+    let mut fine = sc.clone();
+    fine.substeps = 4;
+    for kind in [
+        ControllerKind::Classical,
+        ControllerKind::LocalTanks,
+        ControllerKind::GlobalTank,
+    ] {
         let r = simulate(&sc, kind, Mode::Continuous, &mut |_| {}).unwrap();
         let s = &r.summary;
+        let excess = worst_port_excess(&r);
         let z = r.log.column("x_1_3").unwrap();
         let zmax = z.iter().copied().fold(f64::MIN, f64::max);
         println!(
-            "{kind:?} wall: ext_work {:.4} J, max increase {:.3e} J, max hand z {zmax:.4} m",
+            "{kind:?} wall: ext_work {:.4} J, max increase {:.3e} J, max S(t)−S(0)−W(t) {excess:.3e} J, max hand z {zmax:.4} m",
             s.ext_work, s.max_energy_increase
         );
         // In contact: the hand stops a few mm inside the wall, far below its target 0.56 m.
         assert!(zmax > 0.52 && zmax < 0.53, "{zmax}");
-        assert!(s.max_energy_increase <= 1e-4, "{}", s.max_energy_increase);
+        if kind == ControllerKind::Classical {
+            assert!(excess > 1.0, "the classical controller generates energy");
+            continue;
+        }
+        // From t = 0 the inequality holds to rounding (measured 8.2e-9 J); over some
+        // intervals inside the contact the audit rises by the integrator's error at the
+        // kink: 2.9e-6 J with the 1 ms RK4 step, 1.8e-7 J with 0.25 ms.
+        assert!(excess <= 1e-6, "{excess}");
+        assert!(s.max_energy_increase <= 1e-5, "{}", s.max_energy_increase);
+        if kind == ControllerKind::LocalTanks {
+            let rf = simulate(&fine, kind, Mode::Continuous, &mut |_| {}).unwrap();
+            let mf = rf.summary.max_energy_increase;
+            println!("{kind:?} wall, RK4 step 0.25 ms: max increase {mf:.3e} J");
+            assert!(
+                mf < s.max_energy_increase / 8.0,
+                "{mf} vs {}",
+                s.max_energy_increase
+            );
+        }
     }
 }

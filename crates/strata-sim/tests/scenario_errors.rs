@@ -373,3 +373,26 @@ fn bad_walls() {
     );
     Scenario::from_toml_str(&text, "test.toml", None).unwrap();
 }
+
+#[test]
+fn variants_extend_a_scenario_and_bad_bases_are_errors() {
+    // A variant replaces top-level keys and merges tables key by key.
+    let v = "extends = \"paper-sim\"\nname = \"v\"\nduration = 2.0\n[rates]\nlog_every = 5\n";
+    let s = Scenario::from_toml_str(v, "v.toml", None).unwrap();
+    let base = Scenario::load("paper-sim").unwrap();
+    assert_eq!((s.name.as_str(), s.duration, s.log_every), ("v", 2.0, 5));
+    assert_eq!(s.control_rate, base.control_rate);
+    assert_eq!(s.levels.len(), base.levels.len());
+    // Unknown base, wrong type, unknown key in the variant, a cycle through files.
+    let err = |t: &str| Scenario::from_toml_str(t, "v.toml", None).unwrap_err().to_string();
+    assert!(err("extends = \"no-such\"\n").contains("neither an embedded scenario"));
+    assert!(err("extends = 3\n").contains("extends"));
+    assert!(err("extends = \"paper-sim\"\ndurration = 1.0\n").contains("durration"));
+    let dir = std::env::temp_dir().join(format!("strata-extends-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("a.toml"), "extends = \"b.toml\"\n").unwrap();
+    std::fs::write(dir.join("b.toml"), "extends = \"a.toml\"\n").unwrap();
+    let e = Scenario::from_file(&dir.join("a.toml")).unwrap_err().to_string();
+    assert!(e.contains("cycle"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
