@@ -1040,7 +1040,6 @@ impl Controller {
         }
         let mut flow_sum = 0.0;
         for (li, lvl) in self.levels.iter_mut().enumerate() {
-            let hl = &self.hierarchy.levels[li];
             if lvl.tanked {
                 lvl.x_hat_dot.copy_from(&lvl.kappa);
                 lvl.x_hat_dot.axpy(lvl.beta, &lvl.w_hat, 1.0);
@@ -1048,26 +1047,24 @@ impl Controller {
                 lvl.x_hat_dot.copy_from(&lvl.x_dot);
             }
             // F = −∇V − D x̂̇   (x̂̇ = ẋ without tank)
-            lvl.force.copy_from(&lvl.grad);
             strided::gemm(
-                -1.0,
+                1.0,
                 MatRef::from(&lvl.damping),
                 Op::N,
                 MatRef::from(&lvl.x_hat_dot),
                 Op::N,
-                -1.0,
-                MatMut::from(&mut lvl.force),
+                0.0,
+                MatMut::from(&mut lvl.tmp_m),
             )?;
+            for ((f, g), dx) in lvl
+                .force
+                .iter_mut()
+                .zip(lvl.grad.iter())
+                .zip(lvl.tmp_m.iter())
+            {
+                *f = -g - dx;
+            }
             if lvl.tanked {
-                strided::gemm(
-                    1.0,
-                    MatRef::from(&lvl.damping),
-                    Op::N,
-                    MatRef::from(&lvl.x_hat_dot),
-                    Op::N,
-                    0.0,
-                    MatMut::from(&mut lvl.tmp_m),
-                )?;
                 lvl.flow = lvl.x_hat_dot.dot(&lvl.tmp_m) + lvl.beta * lvl.w_hat.dot(&lvl.force);
                 flow_sum += lvl.flow;
                 if let Some(p) = lvl.tank_params {
@@ -1083,45 +1080,16 @@ impl Controller {
                 lvl.alpha = 0.0;
                 lvl.tank_rate = 0.0;
             }
-            // τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i = M X_iᵀ Z_i J_iᵀ F_i
-            let k = hl.rank;
-            strided::gemm(
-                1.0,
-                MatRef::from(&hl.j),
-                Op::T,
-                MatRef::from(&lvl.force),
-                Op::N,
-                0.0,
-                MatMut::from(&mut self.res_tmp),
-            )?;
-            let zj = &mut self.scratch_k.as_mut_slice()[..k];
-            strided::gemm(
-                1.0,
-                hl.z_transpose_ref(),
-                Op::T,
-                MatRef::from(&self.res_tmp),
-                Op::N,
-                0.0,
-                MatMut::from(&mut *zj),
-            )?;
-            strided::gemm(
-                1.0,
-                hl.x_transpose_ref(),
-                Op::N,
-                MatRef::from(&*zj),
-                Op::N,
-                0.0,
-                MatMut::from(&mut self.tau_res),
-            )?;
-            strided::gemm(
-                1.0,
-                MatRef::from(m_mat),
-                Op::N,
-                MatRef::from(&self.tau_res),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.tau_p),
-            )?;
+            self.hierarchy
+                .force_slot(li)
+                .copy_from_slice(lvl.force.as_slice());
+        }
+        // τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i = M X_iᵀ Z_i J_iᵀ F_i, all levels at once.
+        self.hierarchy.project_forces(m_mat)?;
+        for (li, lvl) in self.levels.iter_mut().enumerate() {
+            lvl.tau_p
+                .as_mut_slice()
+                .copy_from_slice(self.hierarchy.projected(li));
             self.tau += &lvl.tau_p;
         }
         if let Some(g) = &self.global {

@@ -231,8 +231,21 @@ pub struct Hierarchy {
     s1: DMatrix<f64>,
     s2: DMatrix<f64>,
     tmp_n: DVector<f64>,
-    tmp_n2: DVector<f64>,
     pm: DVector<f64>,
+    /// Stacked `y` (then `r`), the block matrix of the `v_i`, and the `n × L` products
+    /// of [`Hierarchy::velocities_and_coupling`].
+    y_all: DVector<f64>,
+    v_blk: DMatrix<f64>,
+    qd_all: DMatrix<f64>,
+    u_all: DMatrix<f64>,
+    a_all: DMatrix<f64>,
+    b_all: DMatrix<f64>,
+    t_all: DMatrix<f64>,
+    r_full: DMatrix<f64>,
+    /// Task forces `F_i` (column i) and the products of [`Hierarchy::project_forces`].
+    f_all: DMatrix<f64>,
+    s_all: DMatrix<f64>,
+    p_all: DMatrix<f64>,
     cq: DVector<f64>,
     mu_sum: DVector<f64>,
     acc: DVector<f64>,
@@ -425,8 +438,18 @@ impl Hierarchy {
             s1: DMatrix::zeros(n, cap),
             s2: DMatrix::zeros(n, cap),
             tmp_n: DVector::zeros(n),
-            tmp_n2: DVector::zeros(n),
             pm: DVector::zeros(n),
+            y_all: DVector::zeros(n),
+            v_blk: DMatrix::zeros(n, level_dims.len() + 1),
+            qd_all: DMatrix::zeros(n, level_dims.len() + 1),
+            u_all: DMatrix::zeros(n, level_dims.len() + 1),
+            a_all: DMatrix::zeros(n, level_dims.len() + 1),
+            b_all: DMatrix::zeros(n, level_dims.len() + 1),
+            t_all: DMatrix::zeros(n, level_dims.len() + 1),
+            r_full: DMatrix::zeros(n, level_dims.len() + 1),
+            f_all: DMatrix::zeros(cap, level_dims.len().max(1)),
+            s_all: DMatrix::zeros(n, level_dims.len().max(1)),
+            p_all: DMatrix::zeros(n, level_dims.len().max(1)),
             cq: DVector::zeros(n),
             mu_sum: DVector::zeros(n),
             acc: DVector::zeros(n),
@@ -453,6 +476,76 @@ impl Hierarchy {
     /// `τ_μ` of the last step.
     pub fn tau_mu(&self) -> &DVector<f64> {
         &self.tau_mu
+    }
+
+    /// Where the controller writes the task force `F_i` of level `i` (`m_i` entries)
+    /// before [`Hierarchy::project_forces`].
+    pub(crate) fn force_slot(&mut self, i: usize) -> &mut [f64] {
+        let (m, ld) = (self.levels[i].m, self.f_all.nrows());
+        &mut self.f_all.as_mut_slice()[i * ld..i * ld + m]
+    }
+
+    /// The projected torques `τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i = M X_iᵀ Z_i J_iᵀ F_i` (5) of all
+    /// task levels at once: `S = [J_iᵀ F_i]`, `R = Zᵀ S` keeping level i's rows of column
+    /// i, then `M Xᵀ R` (column i is `τ_i^p`, see [`Hierarchy::projected`]).
+    pub(crate) fn project_forces(&mut self, m: &DMatrix<f64>) -> Result<()> {
+        let n = self.n;
+        let r = self.levels.len();
+        let ldf = self.f_all.nrows();
+        for (i, lvl) in self.levels.iter().enumerate() {
+            gemm(
+                1.0,
+                MatRef::from(&lvl.jt),
+                Op::N,
+                MatRef::from(&self.f_all.as_slice()[i * ldf..i * ldf + lvl.m]),
+                Op::N,
+                0.0,
+                MatMut::from(&mut self.s_all.as_mut_slice()[i * n..i * n + n]),
+            )?;
+        }
+        let kt: usize = self.levels.iter().map(|l| l.rank).sum();
+        gemm(
+            1.0,
+            self.stack.zt_ref().left(kt),
+            Op::T,
+            MatRef::from(&self.s_all).left(r),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.r_full).block(0, 0, kt, r),
+        )?;
+        // Keep only level i's rows in column i (block diagonal).
+        let ldr = self.r_full.nrows();
+        let mut off = 0;
+        for (i, lvl) in self.levels.iter().enumerate() {
+            let col = &mut self.r_full.as_mut_slice()[i * ldr..i * ldr + kt];
+            col[..off].fill(0.0);
+            col[off + lvl.rank..].fill(0.0);
+            off += lvl.rank;
+        }
+        gemm(
+            1.0,
+            self.stack.xt_ref().left(kt),
+            Op::N,
+            MatRef::from(&self.r_full).block(0, 0, kt, r),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.t_all).left(r),
+        )?;
+        gemm(
+            1.0,
+            MatRef::from(m),
+            Op::N,
+            MatRef::from(&self.t_all).left(r),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.p_all).left(r),
+        )
+        .map_err(Into::into)
+    }
+
+    /// `τ_i^p` of task level `i` from the last [`Hierarchy::project_forces`].
+    pub(crate) fn projected(&self, i: usize) -> &[f64] {
+        &self.p_all.as_slice()[i * self.n..(i + 1) * self.n]
     }
 
     /// Computes every level's basis, `Λ_i`, `v_i` and `τ_μ` from `M`, its inverse,
@@ -507,8 +600,28 @@ impl Hierarchy {
         } else {
             self.residual.rank = 0;
         }
-        // Velocities, v_i = Λ_i⁻¹ Z_i M q̇, shares Z_iᵀ v_i and Ż_iᵀ v_i.
+        if self.residual_active {
+            self.stack.push(&self.residual);
+        }
+        self.velocities_and_coupling(m, c, qd)
+    }
+
+    /// `v_i = Λ_i⁻¹ Z_i M q̇`, the shares `q̇_i = Z_iᵀ v_i`, `u_i = Ż_iᵀ v_i`, and
+    /// `τ_μ = M Σ_i X_iᵀ Z_i [C (q̇ − q̇_i) + M (u − u_i)]` (block row i of `μ_off v`), with
+    /// all levels at once through the stacked bases: column `i` of the `n × L` products
+    /// belongs to level `i`.
+    fn velocities_and_coupling(
+        &mut self,
+        m: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        qd: &DVector<f64>,
+    ) -> Result<()> {
+        let n = self.n;
+        let kk = self.stack.k;
+        let residual_active = self.residual_active;
+        let nl = self.levels.len() + usize::from(residual_active);
         let (mr, cr) = (MatRef::from(m), MatRef::from(c));
+        // y = Zᵀ M q̇ for all stacked rows.
         gemm(
             1.0,
             mr,
@@ -518,51 +631,75 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.pm),
         )?;
-        self.mu_sum.fill(0.0);
-        let residual_active = self.residual_active;
-        for lvl in self
+        gemm(
+            1.0,
+            self.stack.zt_ref(),
+            Op::T,
+            MatRef::from(&self.pm),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.y_all.as_mut_slice()[..kk]),
+        )?;
+        // v_i per level; V (K × L) holds v_i in its rows of column i.
+        MatMut::from(&mut self.v_blk).block(0, 0, kk, nl).fill(0.0);
+        let mut off = 0;
+        for (i, lvl) in self
             .levels
             .iter_mut()
             .chain(std::iter::once(&mut self.residual).filter(|_| residual_active))
+            .enumerate()
         {
             let k = lvl.rank;
-            let zt = MatRef::from(&lvl.zt).left(k);
             let y = &mut lvl.y.as_mut_slice()[..k];
-            gemm(
-                1.0,
-                zt,
-                Op::T,
-                MatRef::from(&self.pm),
-                Op::N,
-                0.0,
-                MatMut::from(&mut *y),
-            )?;
+            y.copy_from_slice(&self.y_all.as_slice()[off..off + k]);
             let v = &mut lvl.v.as_mut_slice()[..k];
             v.copy_from_slice(y);
             let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
             strided::cholesky_solve_in_place(l, MatMut::from(&mut *v))?;
             lvl.kinetic = 0.5 * strided::dot(v, y);
-            gemm(
-                1.0,
-                zt,
-                Op::N,
-                MatRef::from(&*v),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.qd_share),
-            )?;
-            gemm(
-                1.0,
-                MatRef::from(&lvl.zdt).left(k),
-                Op::N,
-                MatRef::from(&*v),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.u),
-            )?;
-            self.mu_sum += &lvl.u;
+            let ld = self.v_blk.nrows();
+            self.v_blk.as_mut_slice()[off + i * ld..off + i * ld + k].copy_from_slice(v);
+            off += k;
         }
-        // τ_μ = M Σ_i X_iᵀ Z_i [C (q̇ − q̇_i) + M (u − u_i)]   (block row i of μ_off v)
+        let vb = MatRef::from(&self.v_blk).block(0, 0, kk, nl);
+        // Q̇ = Zᵀ V (shares q̇_i), U = Żᵀ V (u_i).
+        gemm(
+            1.0,
+            self.stack.zt_ref(),
+            Op::N,
+            vb,
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.qd_all).left(nl),
+        )?;
+        gemm(
+            1.0,
+            self.stack.zdt_ref(),
+            Op::N,
+            vb,
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.u_all).left(nl),
+        )?;
+        // A = M U, B = C Q̇; column i of T = C q̇ + M Σ_j u_j − A_i − B_i.
+        gemm(
+            1.0,
+            mr,
+            Op::N,
+            MatRef::from(&self.u_all).left(nl),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.a_all).left(nl),
+        )?;
+        gemm(
+            1.0,
+            cr,
+            Op::N,
+            MatRef::from(&self.qd_all).left(nl),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.b_all).left(nl),
+        )?;
         gemm(
             1.0,
             cr,
@@ -572,54 +709,66 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.cq),
         )?;
-        self.acc.fill(0.0);
-        for lvl in self
+        self.tmp_n.copy_from(&self.cq);
+        for i in 0..nl {
+            strided::axpy(
+                1.0,
+                &self.a_all.as_slice()[i * n..i * n + n],
+                self.tmp_n.as_mut_slice(),
+            );
+        }
+        for i in 0..nl {
+            let t = &mut self.t_all.as_mut_slice()[i * n..i * n + n];
+            let (a, b) = (
+                &self.a_all.as_slice()[i * n..i * n + n],
+                &self.b_all.as_slice()[i * n..i * n + n],
+            );
+            for (((ti, si), ai), bi) in t.iter_mut().zip(self.tmp_n.iter()).zip(a).zip(b) {
+                *ti = si - ai - bi;
+            }
+        }
+        // R = Zᵀ T (K × L); level i keeps its rows of column i: r_i = Z_i T_i.
+        gemm(
+            1.0,
+            self.stack.zt_ref(),
+            Op::T,
+            MatRef::from(&self.t_all).left(nl),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.r_full).block(0, 0, kk, nl),
+        )?;
+        self.mu_sum.fill(0.0);
+        let mut off = 0;
+        let ldr = self.r_full.nrows();
+        for (i, lvl) in self
             .levels
             .iter_mut()
             .chain(std::iter::once(&mut self.residual).filter(|_| residual_active))
+            .enumerate()
         {
             let k = lvl.rank;
-            self.tmp_n.copy_from(&self.mu_sum);
-            self.tmp_n -= &lvl.u;
-            self.tmp_n2.copy_from(&self.cq);
-            gemm(
-                1.0,
-                mr,
-                Op::N,
-                MatRef::from(&self.tmp_n),
-                Op::N,
-                1.0,
-                MatMut::from(&mut self.tmp_n2),
-            )?;
-            gemm(
-                -1.0,
-                cr,
-                Op::N,
-                MatRef::from(&lvl.qd_share),
-                Op::N,
-                1.0,
-                MatMut::from(&mut self.tmp_n2),
-            )?;
-            let r = &mut lvl.r.as_mut_slice()[..k];
-            gemm(
-                1.0,
-                MatRef::from(&lvl.zt).left(k),
-                Op::T,
-                MatRef::from(&self.tmp_n2),
-                Op::N,
-                0.0,
-                MatMut::from(&mut *r),
-            )?;
-            gemm(
-                1.0,
-                MatRef::from(&lvl.xt).left(k),
-                Op::N,
-                MatRef::from(&*r),
-                Op::N,
-                1.0,
-                MatMut::from(&mut self.acc),
-            )?;
+            lvl.qd_share
+                .as_mut_slice()
+                .copy_from_slice(&self.qd_all.as_slice()[i * n..i * n + n]);
+            lvl.u
+                .as_mut_slice()
+                .copy_from_slice(&self.u_all.as_slice()[i * n..i * n + n]);
+            self.mu_sum += &lvl.u;
+            let r = &self.r_full.as_slice()[off + i * ldr..off + i * ldr + k];
+            lvl.r.as_mut_slice()[..k].copy_from_slice(r);
+            self.y_all.as_mut_slice()[off..off + k].copy_from_slice(r);
+            off += k;
         }
+        // τ_μ = M Xᵀ r (stacked).
+        gemm(
+            1.0,
+            self.stack.xt_ref(),
+            Op::N,
+            MatRef::from(&self.y_all.as_slice()[..kk]),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.acc),
+        )?;
         gemm(
             1.0,
             mr,

@@ -384,7 +384,11 @@ fn variants_extend_a_scenario_and_bad_bases_are_errors() {
     assert_eq!(s.control_rate, base.control_rate);
     assert_eq!(s.levels.len(), base.levels.len());
     // Unknown base, wrong type, unknown key in the variant, a cycle through files.
-    let err = |t: &str| Scenario::from_toml_str(t, "v.toml", None).unwrap_err().to_string();
+    let err = |t: &str| {
+        Scenario::from_toml_str(t, "v.toml", None)
+            .unwrap_err()
+            .to_string()
+    };
     assert!(err("extends = \"no-such\"\n").contains("neither an embedded scenario"));
     assert!(err("extends = 3\n").contains("extends"));
     assert!(err("extends = \"paper-sim\"\ndurration = 1.0\n").contains("durration"));
@@ -392,7 +396,9 @@ fn variants_extend_a_scenario_and_bad_bases_are_errors() {
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("a.toml"), "extends = \"b.toml\"\n").unwrap();
     std::fs::write(dir.join("b.toml"), "extends = \"a.toml\"\n").unwrap();
-    let e = Scenario::from_file(&dir.join("a.toml")).unwrap_err().to_string();
+    let e = Scenario::from_file(&dir.join("a.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("cycle"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
