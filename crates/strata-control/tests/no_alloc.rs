@@ -75,14 +75,39 @@ fn control_step_does_not_allocate() {
         });
         assert_eq!(n, 0, "planar {kind:?}: {n} allocations");
 
+        // Along a moving path, so the warm-started damping design really iterates.
         let (mut c, q0) = common::icub_controller(kind);
-        let qd = DVector::from_element(17, 0.2);
-        c.step(&q0, &qd).unwrap();
+        let states = common::moving_states(&q0, 20);
+        c.step(&states[0].0, &states[0].1).unwrap();
         let n = count(|| {
-            for _ in 0..10 {
-                c.step(&q0, &qd).unwrap();
+            for (q, qd) in &states {
+                c.step(q, qd).unwrap();
             }
         });
         assert_eq!(n, 0, "icub17 {kind:?}: {n} allocations");
+
+        // Two levels only: a residual damping level takes the 3 directions left.
+        let model = builtin::paper_planar6();
+        let levels: Vec<_> = presets::paper_simulation_levels(&model)
+            .unwrap()
+            .into_iter()
+            .take(2)
+            .collect();
+        let mut cfg = ControllerConfig::new(kind, levels);
+        cfg.global_tank = Some(presets::paper_simulation_global_tank());
+        let mut c = Controller::new(model, cfg).unwrap();
+        let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
+        let qd = DVector::from_element(6, 0.3);
+        c.step(&q, &qd).unwrap();
+        assert_eq!(c.hierarchy().residual().map(|r| r.rank()), Some(3));
+        let n = count(|| {
+            for _ in 0..10 {
+                c.step(&q, &qd).unwrap();
+            }
+        });
+        assert_eq!(
+            n, 0,
+            "planar, 2 levels + residual, {kind:?}: {n} allocations"
+        );
     }
 }
