@@ -226,33 +226,43 @@ fn unforced(model: &Model, data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>)
     data.qdd.clone()
 }
 
+/// Relative energy drift of the unforced motion after 0.25 s of classic RK4 with step `dt`.
+fn rk4_energy_drift(model: &Model, q0: &DVector<f64>, qd0: &DVector<f64>, dt: f64) -> f64 {
+    let mut data = Data::new(model);
+    let energy = |data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>| {
+        update_kinematics(model, data, q, qd).unwrap();
+        kinetic_energy(model, data) + potential_energy(model, data)
+    };
+    let e0 = energy(&mut data, q0, qd0);
+    let (mut q, mut qd) = (q0.clone(), qd0.clone());
+    for _ in 0..(0.25 / dt).round() as usize {
+        let a1 = unforced(model, &mut data, &q, &qd);
+        let (q2, v2) = (&q + &qd * (dt / 2.0), &qd + &a1 * (dt / 2.0));
+        let a2 = unforced(model, &mut data, &q2, &v2);
+        let (q3, v3) = (&q + &v2 * (dt / 2.0), &qd + &a2 * (dt / 2.0));
+        let a3 = unforced(model, &mut data, &q3, &v3);
+        let (q4, v4) = (&q + &v3 * dt, &qd + &a3 * dt);
+        let a4 = unforced(model, &mut data, &q4, &v4);
+        q += (&qd + &v2 * 2.0 + &v3 * 2.0 + &v4) * (dt / 6.0);
+        qd += (&a1 + &a2 * 2.0 + &a3 * 2.0 + &a4) * (dt / 6.0);
+    }
+    let e1 = energy(&mut data, &q, &qd);
+    (e1 - e0).abs() / e0.max(1e-3)
+}
+
 #[test]
 fn energy_of_unforced_motion_without_gravity_is_conserved() {
-    // Classic RK4 with a small step over 0.25 s: the drift is the integrator's (O(dt⁴)).
-    check_identity("energy drift, RK4 dt = 1e-3, 250 steps", 1e-8, |c| {
+    // The exact motion conserves energy, so any drift must be the integrator's: either
+    // negligible (< 1e-9 relative with dt = 0.5 ms) or shrinking like RK4's O(dt⁴) — at
+    // least 8× when dt is halved. (A fixed tolerance alone fails for random robots whose
+    // light links spin fast enough that 1 ms is coarse; their drift still converges.)
+    // Residual: min(drift(dt/2) / 1e-9, 8 · drift(dt/2) / drift(dt)), must be ≤ 1.
+    check_identity("energy drift tiny or O(dt⁴) (RK4, 0.25 s)", 1.0, |c| {
         let (model, q0, qd0, _) = c.setup();
         let model = model.with_gravity(Vector3::zeros()).unwrap();
-        let mut data = Data::new(&model);
-        let energy = |data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>| {
-            update_kinematics(&model, data, q, qd).unwrap();
-            kinetic_energy(&model, data) + potential_energy(&model, data)
-        };
-        let e0 = energy(&mut data, &q0, &qd0);
-        let (mut q, mut qd) = (q0, qd0);
-        let dt = 1e-3;
-        for _ in 0..250 {
-            let a1 = unforced(&model, &mut data, &q, &qd);
-            let (q2, v2) = (&q + &qd * (dt / 2.0), &qd + &a1 * (dt / 2.0));
-            let a2 = unforced(&model, &mut data, &q2, &v2);
-            let (q3, v3) = (&q + &v2 * (dt / 2.0), &qd + &a2 * (dt / 2.0));
-            let a3 = unforced(&model, &mut data, &q3, &v3);
-            let (q4, v4) = (&q + &v3 * dt, &qd + &a3 * dt);
-            let a4 = unforced(&model, &mut data, &q4, &v4);
-            q += (&qd + &v2 * 2.0 + &v3 * 2.0 + &v4) * (dt / 6.0);
-            qd += (&a1 + &a2 * 2.0 + &a3 * 2.0 + &a4) * (dt / 6.0);
-        }
-        let e1 = energy(&mut data, &q, &qd);
-        (e1 - e0).abs() / e0.max(1e-3)
+        let coarse = rk4_energy_drift(&model, &q0, &qd0, 1e-3);
+        let fine = rk4_energy_drift(&model, &q0, &qd0, 5e-4);
+        (fine / 1e-9).min(8.0 * fine / coarse.max(f64::MIN_POSITIVE))
     });
 }
 

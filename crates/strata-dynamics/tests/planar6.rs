@@ -120,7 +120,7 @@ fn state() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5354_5241_5441), ..ProptestConfig::default() })]
 
     /// Kinetic energy Σ ½ m ‖ṗ_k‖² with point velocities ṗ_k = J_k q̇ of the hand-written
     /// kinematics; also M = Σ m J_kᵀ J_k, the TCP position and its Jacobian.
@@ -158,7 +158,7 @@ fn urdf_path() -> std::path::PathBuf {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5354_5241_5441), ..ProptestConfig::default() })]
 
     /// The URDF twin of the built-in robot gives the same M, g and TCP Jacobians.
     #[test]

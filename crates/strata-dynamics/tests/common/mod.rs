@@ -6,7 +6,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Rotation3, Vector3};
 use proptest::prelude::*;
 use proptest::sample::Index;
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
 use std::cell::Cell;
 use strata_dynamics::{
     JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, Model,
@@ -329,12 +329,22 @@ pub fn rel6(a: &Matrix6xX<f64>, b: &Matrix6xX<f64>) -> f64 {
 
 /// Runs `check` on `CASES` random cases of chains and of trees; `check` returns the
 /// residual of the identity, which must not exceed `tol`. Prints the largest residual.
+/// A fixed RNG seed, so that every run (CI included) tests the same random cases;
+/// `PROPTEST_RNG_SEED=<u64>` explores others.
+pub fn fixed_seed() -> RngSeed {
+    match Config::default().rng_seed {
+        RngSeed::Random => RngSeed::Fixed(0x5354_5241_5441),
+        chosen => chosen,
+    }
+}
+
 pub fn check_identity(name: &str, tol: f64, check: impl Fn(&Case) -> f64) {
     for chain in [true, false] {
         let worst = Cell::new(0.0f64);
         let mut runner = TestRunner::new(Config {
             cases: CASES,
             failure_persistence: None,
+            rng_seed: fixed_seed(),
             ..Config::default()
         });
         let result = runner.run(&case_strategy(chain), |case| {

@@ -45,10 +45,18 @@ pub fn all_zero(a: &DMatrix<f64>) -> bool {
     a.iter().all(|&x| x == 0.0)
 }
 
-/// Proptest configuration used throughout (keeps `cargo test` fast).
+/// Proptest configuration used throughout (keeps `cargo test` fast). A fixed RNG seed,
+/// so that every run (CI included) tests the same random cases; `PROPTEST_RNG_SEED=<u64>`
+/// explores others.
 pub fn config() -> ProptestConfig {
+    use proptest::test_runner::RngSeed;
+    let rng_seed = match ProptestConfig::default().rng_seed {
+        RngSeed::Random => RngSeed::Fixed(0x5354_5241_5441),
+        chosen => chosen,
+    };
     ProptestConfig {
         cases: 64,
+        rng_seed,
         ..ProptestConfig::default()
     }
 }
