@@ -5,7 +5,7 @@
 //! per cycle call [`Controller::step`] (`q`, `q̇`) → `τ`, which allocates nothing. The
 //! controller state (`x̂_i`, tank energies) advances by the control period on each
 //! `step`; a simulator that integrates it in continuous time uses
-//! [`Controller::evaluate`] and [`Controller::state_derivative`] instead.
+//! [`Controller::evaluate`] and [`Controller::write_state_derivative`] instead.
 //!
 //! # Tanks (SPEC §4.2)
 //! `x̂̇_i = β ŵ_i + κ_i`, `ŵ_i = w_i + K_P,i (x_i ⊖ x̂_i)` (14); `F_i = −∇V_i(x̂_i) − D_i x̂̇_i`
