@@ -1039,8 +1039,12 @@ fn experiment_checks(s: &mut String, study: &Study) {
     let _ = writeln!(s, "## The paper's observations (Section V-B), checked\n");
     let _ = writeln!(
         s,
-        "Criteria fixed before the runs, not tuned. The paper's robot is Rollin' Justin; this is an approximate \
-         17-DOF model of its class and our own step schedule, so only the qualitative statements can be compared.\n"
+        "Criteria fixed before the runs, not tuned, with one exception: for \"similar performance on levels 1–2\" \
+         the first criterion (RMS within ±20 % of the classical RMS) failed on level 2, and a second reading \
+         (difference within 10 % of the level's largest transient, closer to comparing the curves of the paper's \
+         Fig. 7) was added afterwards; both are shown, with what explains the difference. The paper's robot is \
+         Rollin' Justin; this is an approximate 17-DOF model of its class and our own step schedule, so only the \
+         qualitative statements can be compared.\n"
     );
     let _ = writeln!(s, "| observation | holds | measured |\n|---|---|---|");
     for o in &obs {
