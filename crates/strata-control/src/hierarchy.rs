@@ -64,7 +64,6 @@ pub struct LevelDecoupling {
     jt: DMatrix<f64>,
     jdt: DMatrix<f64>,
     at: DMatrix<f64>,
-    at_valid: bool,
     /// Column of the single unit entry of every row, when `J` is a joint selection
     /// (then `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` are gathers from `M⁻¹`).
     selection: Vec<usize>,
@@ -113,7 +112,6 @@ impl LevelDecoupling {
             jt: DMatrix::zeros(n, m),
             jdt: DMatrix::zeros(n, m),
             at: DMatrix::zeros(n, m),
-            at_valid: false,
             selection: vec![0; m],
             is_selection: false,
             wt: DMatrix::zeros(n, cap),
@@ -247,7 +245,6 @@ pub struct Hierarchy {
     s_all: DMatrix<f64>,
     p_all: DMatrix<f64>,
     cq: DVector<f64>,
-    mu_sum: DVector<f64>,
     acc: DVector<f64>,
     /// `τ_μ`.
     pub(crate) tau_mu: DVector<f64>,
@@ -451,7 +448,6 @@ impl Hierarchy {
             s_all: DMatrix::zeros(n, level_dims.len().max(1)),
             p_all: DMatrix::zeros(n, level_dims.len().max(1)),
             cq: DVector::zeros(n),
-            mu_sum: DVector::zeros(n),
             acc: DVector::zeros(n),
             tau_mu: DVector::zeros(n),
             rank_tol,
@@ -737,7 +733,6 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.r_full).block(0, 0, kk, nl),
         )?;
-        self.mu_sum.fill(0.0);
         let mut off = 0;
         let ldr = self.r_full.nrows();
         for (i, lvl) in self
@@ -753,7 +748,6 @@ impl Hierarchy {
             lvl.u
                 .as_mut_slice()
                 .copy_from_slice(&self.u_all.as_slice()[i * n..i * n + n]);
-            self.mu_sum += &lvl.u;
             let r = &self.r_full.as_slice()[off + i * ldr..off + i * ldr + k];
             lvl.r.as_mut_slice()[..k].copy_from_slice(r);
             self.y_all.as_mut_slice()[off..off + k].copy_from_slice(r);
@@ -804,7 +798,6 @@ fn level_basis(
     let n = ctx.minv.nrows();
     let m = lvl.m;
     lvl.basis = kind;
-    lvl.at_valid = false;
     lvl.lamdot_valid = false;
     if m > 0 {
         transpose_into(&lvl.j, &mut lvl.jt);
@@ -828,7 +821,6 @@ fn level_basis(
                 MatMut::from(&mut lvl.at),
             )?;
         }
-        lvl.at_valid = true;
     }
     if lvl.want_phi {
         if lvl.is_selection {
