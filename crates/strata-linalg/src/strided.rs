@@ -661,6 +661,13 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
         l.ncols == n && b.nrows == n,
         "strided cholesky solve: shapes",
     )?;
+    if n == 1 {
+        let d = l.data[0] * l.data[0];
+        for c in 0..b.ncols {
+            b.data[c * b.ld] /= d;
+        }
+        return Ok(());
+    }
     for c in 0..b.ncols {
         let x = b.col_mut(c);
         // L y = b (column-oriented: subtract each solved entry times its column).
@@ -689,6 +696,10 @@ pub fn cholesky_inverse(l: MatRef<'_>, mut out: MatMut<'_>) -> Result<()> {
         l.ncols == n && out.nrows == n && out.ncols == n,
         "strided cholesky inverse: shapes",
     )?;
+    if n == 1 {
+        out.data[0] = 1.0 / (l.data[0] * l.data[0]);
+        return Ok(());
+    }
     // X = L⁻¹ (lower triangular): column c solves L x = e_c from row c on.
     for c in 0..n {
         let x = out.col_mut(c);
@@ -809,7 +820,12 @@ mod tests {
 
     #[test]
     fn cholesky_solve_and_inverse() {
-        let n = 9;
+        for n in [1, 2, 9] {
+            cholesky_case(n);
+        }
+    }
+
+    fn cholesky_case(n: usize) {
         let a = rnd(n, n, 5);
         let spd = &a * a.transpose() + DMatrix::identity(n, n);
         let mut l = DMatrix::zeros(n + 3, n);
