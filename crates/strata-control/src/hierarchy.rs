@@ -91,13 +91,10 @@ pub struct LevelDecoupling {
     /// Whether the controller wants `Φ_i = J_i M⁻¹ J_iᵀ` (for a damping design).
     pub(crate) want_phi: bool,
     phi: DMatrix<f64>,
-    /// `Λ_i v_i = Z_i M q̇` and `v_i`.
-    y: DVector<f64>,
+    /// `v_i = Λ_i⁻¹ Z_i M q̇`.
     v: DVector<f64>,
-    /// Joint-velocity share `Z_iᵀ v_i` and `Ż_iᵀ v_i`.
+    /// Joint-velocity share `Z_iᵀ v_i`.
     pub(crate) qd_share: DVector<f64>,
-    u: DVector<f64>,
-    r: DVector<f64>,
     /// Kinetic energy `½ v_iᵀ Λ_i v_i`.
     pub(crate) kinetic: f64,
 }
@@ -131,11 +128,8 @@ impl LevelDecoupling {
             tmp: DMatrix::zeros(n, cap),
             want_phi: false,
             phi: DMatrix::zeros(m, m),
-            y: DVector::zeros(cap),
             v: DVector::zeros(cap),
             qd_share: DVector::zeros(n),
-            u: DVector::zeros(n),
-            r: DVector::zeros(cap),
             kinetic: 0.0,
         }
     }
@@ -646,8 +640,7 @@ impl Hierarchy {
             .enumerate()
         {
             let k = lvl.rank;
-            let y = &mut lvl.y.as_mut_slice()[..k];
-            y.copy_from_slice(&self.y_all.as_slice()[off..off + k]);
+            let y = &self.y_all.as_slice()[off..off + k];
             let v = &mut lvl.v.as_mut_slice()[..k];
             v.copy_from_slice(y);
             let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
@@ -745,11 +738,7 @@ impl Hierarchy {
             lvl.qd_share
                 .as_mut_slice()
                 .copy_from_slice(&self.qd_all.as_slice()[i * n..i * n + n]);
-            lvl.u
-                .as_mut_slice()
-                .copy_from_slice(&self.u_all.as_slice()[i * n..i * n + n]);
             let r = &self.r_full.as_slice()[off + i * ldr..off + i * ldr + k];
-            lvl.r.as_mut_slice()[..k].copy_from_slice(r);
             self.y_all.as_mut_slice()[off..off + k].copy_from_slice(r);
             off += k;
         }
@@ -1018,8 +1007,8 @@ fn remaining_basis(
     let n = ctx.minv.nrows();
     let kp = prev.k;
     let (zt, xt) = (prev.zt.as_slice(), prev.xt.as_slice());
-    // Diagonal of N, in `u` (free until the velocities are computed).
-    let diag = lvl.u.as_mut_slice();
+    // Diagonal of N, in `v` (free until the velocities are computed; cap ≥ n entries).
+    let diag = &mut lvl.v.as_mut_slice()[..n];
     for (i, di) in diag.iter_mut().enumerate() {
         let mut v = ctx.minv.at(i, i);
         for l in 0..kp {

@@ -211,7 +211,7 @@ where
         if !w.iter().all(|x| x.is_finite()) {
             return Err(LinalgError::NonFinite);
         }
-        jacobi_eigen(w, v, n, !used_guess)?;
+        jacobi_eigen(w, v, &mut ws.t, n, !used_guess)?;
         for i in 0..n {
             eigenvalues[i] = w[i + i * n];
             for j in 0..n {
@@ -302,7 +302,7 @@ pub(crate) fn two_columns(a: &mut [f64], n: usize, p: usize, q: usize) -> (&mut 
 
 /// Apply the plane rotation `(x, y) ← (x − s (y + τ x), y + s (x − τ y))` elementwise.
 #[inline]
-pub(crate) fn rotate(x: &mut [f64], y: &mut [f64], s: f64, tau: f64) {
+fn rotate(x: &mut [f64], y: &mut [f64], s: f64, tau: f64) {
     for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
         let (a, b) = (*xi, *yi);
         *xi = a - s * (b + tau * a);
@@ -313,8 +313,15 @@ pub(crate) fn rotate(x: &mut [f64], y: &mut [f64], s: f64, tau: f64) {
 /// Cyclic Jacobi on a symmetric, column-major, contiguous `n × n` matrix `a` (full storage,
 /// must be exactly symmetric and finite). On success the eigenvalues (unsorted) are the
 /// diagonal of `a` and the columns of `v` (`n × n`) the eigenvectors: rotations are
-/// accumulated onto `v` as given if `!reset_v`, onto the identity otherwise.
-fn jacobi_eigen(a: &mut [f64], v: &mut [f64], n: usize, reset_v: bool) -> Result<()> {
+/// accumulated onto `v` as given if `!reset_v`, onto the identity otherwise. `scratch`
+/// holds at least `2n` entries when `n ≥ 2`.
+fn jacobi_eigen(
+    a: &mut [f64],
+    v: &mut [f64],
+    scratch: &mut [f64],
+    n: usize,
+    reset_v: bool,
+) -> Result<()> {
     let mut m = 0.0_f64;
     for x in a.iter() {
         m = m.max(x.abs());
@@ -331,28 +338,46 @@ fn jacobi_eigen(a: &mut [f64], v: &mut [f64], n: usize, reset_v: bool) -> Result
             v[i + i * n] = 1.0;
         }
     }
-    let fro_sq: f64 = a.iter().map(|x| x * x).sum();
-    let tol_sq = (JACOBI_TOL * JACOBI_TOL) * fro_sq;
-    let mut converged = false;
-    let mut sweeps = 0;
-    loop {
+    let fro = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (sweeps, off) = jacobi_sweeps(a, v, scratch, n, JACOBI_TOL * fro, JACOBI_MAX_SWEEPS);
+    if off > JACOBI_TOL * fro && off > JACOBI_LOOSE_TOL * fro {
+        return Err(LinalgError::NoConvergence { sweeps });
+    }
+    if sc != 1.0 {
+        let inv = 1.0 / sc;
+        for i in 0..n {
+            a[i + i * n] *= inv;
+        }
+    }
+    Ok(())
+}
+
+/// Cyclic Jacobi sweeps on the symmetric, column-major, contiguous `n × n` matrix `a`
+/// until its off-diagonal Frobenius norm is `≤ tol` or `limit` sweeps are done,
+/// accumulating the rotations onto `v`. `scratch` holds at least `2n` entries when
+/// `n ≥ 2`. Returns the sweeps done and the final off-diagonal norm (the caller decides
+/// whether that is converged). Shared by [`symmetric_eigen`] and the real-time
+/// [`modal`](crate::modal) design.
+pub(crate) fn jacobi_sweeps(
+    a: &mut [f64],
+    v: &mut [f64],
+    scratch: &mut [f64],
+    n: usize,
+    tol: f64,
+    limit: usize,
+) -> (usize, f64) {
+    let off_norm = |a: &[f64]| {
         let mut off = 0.0;
         for q in 0..n {
-            for p in 0..q {
-                let x = a[p + q * n];
+            for x in &a[q * n..q * n + q] {
                 off += 2.0 * x * x;
             }
         }
-        if off <= tol_sq {
-            converged = true;
-            break;
-        }
-        if sweeps == JACOBI_MAX_SWEEPS {
-            if off <= JACOBI_LOOSE_TOL * JACOBI_LOOSE_TOL * fro_sq {
-                converged = true;
-            }
-            break;
-        }
+        off.sqrt()
+    };
+    let mut off = off_norm(a);
+    let mut sweeps = 0;
+    while off > tol && sweeps < limit {
         sweeps += 1;
         for p in 0..n {
             for q in (p + 1)..n {
@@ -360,8 +385,7 @@ fn jacobi_eigen(a: &mut [f64], v: &mut [f64], n: usize, reset_v: bool) -> Result
                 if apq == 0.0 {
                     continue;
                 }
-                let app = a[p + p * n];
-                let aqq = a[q + q * n];
+                let (app, aqq) = (a[p + p * n], a[q + q * n]);
                 // Negligible against both diagonal entries: set to zero (no rotation).
                 let g = 100.0 * apq.abs();
                 if sweeps > 4 && app.abs() + g == app.abs() && aqq.abs() + g == aqq.abs() {
@@ -373,35 +397,44 @@ fn jacobi_eigen(a: &mut [f64], v: &mut [f64], n: usize, reset_v: bool) -> Result
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = t * c;
                 let tau = s / (1.0 + c);
-                // A ← A J on columns p, q (contiguous); entries in rows p, q are fixed below.
+                // A ← A J on columns p, q (contiguous), the results also kept in sp, sq ...
+                let (sp, sq) = scratch[..2 * n].split_at_mut(n);
                 {
                     let (cp, cq) = two_columns(a, n, p, q);
-                    rotate(cp, cq, s, tau);
+                    rotate_into(cp, cq, s, tau, sp, sq);
                 }
-                a[p + p * n] = app - t * apq;
-                a[q + q * n] = aqq + t * apq;
-                a[p + q * n] = 0.0;
-                a[q + p * n] = 0.0;
-                // A ← Jᵀ A: by symmetry rows p, q equal the new columns p, q.
-                for r in 0..n {
-                    a[p + r * n] = a[r + p * n];
-                    a[q + r * n] = a[r + q * n];
+                sp[p] = app - t * apq;
+                sq[q] = aqq + t * apq;
+                sp[q] = 0.0;
+                sq[p] = 0.0;
+                // ... and A ← Jᵀ A: by symmetry rows p, q become the new columns p, q.
+                for (col, (&xp, &xq)) in a.chunks_exact_mut(n).zip(sp.iter().zip(sq.iter())) {
+                    col[p] = xp;
+                    col[q] = xq;
                 }
+                a[p + p * n] = sp[p];
+                a[q + q * n] = sq[q];
                 let (vp, vq) = two_columns(v, n, p, q);
                 rotate(vp, vq, s, tau);
             }
         }
+        off = off_norm(a);
     }
-    if !converged {
-        return Err(LinalgError::NoConvergence { sweeps });
+    (sweeps, off)
+}
+
+/// The plane rotation of [`rotate`] on columns `x`, `y`, also writing the results to
+/// `sx`, `sy` (all of one length).
+#[inline]
+fn rotate_into(x: &mut [f64], y: &mut [f64], s: f64, tau: f64, sx: &mut [f64], sy: &mut [f64]) {
+    for (((xi, yi), ox), oy) in x.iter_mut().zip(y.iter_mut()).zip(sx).zip(sy) {
+        let (a, b) = (*xi, *yi);
+        let (na, nb) = (a - s * (b + tau * a), b + s * (a - tau * b));
+        *xi = na;
+        *yi = nb;
+        *ox = na;
+        *oy = nb;
     }
-    if sc != 1.0 {
-        let inv = 1.0 / sc;
-        for i in 0..n {
-            a[i + i * n] *= inv;
-        }
-    }
-    Ok(())
 }
 
 /// Scratch storage for [`generalized_symmetric_eigen`] and [`damping_from_ratio`].

@@ -46,7 +46,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::eigen::{rotate, rotation_tangent, two_columns, JACOBI_MAX_SWEEPS};
+use crate::eigen::{jacobi_sweeps, JACOBI_MAX_SWEEPS};
 use crate::error::{LinalgError, Result};
 use crate::strided::{self, MatMut, MatRef};
 use crate::util::ensure;
@@ -262,14 +262,11 @@ impl ModalDamping {
         } else {
             JACOBI_MAX_SWEEPS
         };
-        let (sweeps, off) = jacobi_to_tolerance(
-            &mut self.b,
-            &mut self.u,
-            &mut self.t,
-            m,
-            MODAL_TOL * fro,
-            limit,
-        )?;
+        let tol = MODAL_TOL * fro;
+        let (sweeps, off) = jacobi_sweeps(&mut self.b, &mut self.u, &mut self.t, m, tol, limit);
+        if off > tol && limit >= JACOBI_MAX_SWEEPS {
+            return Err(LinalgError::NoConvergence { sweeps });
+        }
         self.sweeps = sweeps;
         self.residual = if fro > 0.0 { off / fro } else { 0.0 };
         self.warm = true;
@@ -313,20 +310,6 @@ fn symmetrize(a: &mut [f64], m: usize) {
     }
 }
 
-/// The plane rotation of [`rotate`] on columns `x`, `y`, also writing the results to
-/// `sx`, `sy` (all of one length).
-#[inline]
-fn rotate_into(x: &mut [f64], y: &mut [f64], s: f64, tau: f64, sx: &mut [f64], sy: &mut [f64]) {
-    for (((xi, yi), ox), oy) in x.iter_mut().zip(y.iter_mut()).zip(sx).zip(sy) {
-        let (a, b) = (*xi, *yi);
-        let (na, nb) = (a - s * (b + tau * a), b + s * (a - tau * b));
-        *xi = na;
-        *yi = nb;
-        *ox = na;
-        *oy = nb;
-    }
-}
-
 /// Modified Gram–Schmidt on the columns of a contiguous `m × m` matrix.
 fn gram_schmidt(u: &mut [f64], m: usize) {
     for j in 0..m {
@@ -344,77 +327,6 @@ fn gram_schmidt(u: &mut [f64], m: usize) {
             }
         }
     }
-}
-
-/// Cyclic Jacobi on the symmetric contiguous `m × m` matrix `a` until its off-diagonal
-/// Frobenius norm is `≤ tol` or `limit` sweeps are done, accumulating the rotations onto
-/// `v` (`scratch` holds `2m` entries). Returns the sweeps and the final off-diagonal norm;
-/// `NoConvergence` only if `limit` is [`JACOBI_MAX_SWEEPS`] and it was not enough.
-fn jacobi_to_tolerance(
-    a: &mut [f64],
-    v: &mut [f64],
-    scratch: &mut [f64],
-    m: usize,
-    tol: f64,
-    limit: usize,
-) -> Result<(usize, f64)> {
-    let off_norm = |a: &[f64]| {
-        let mut off = 0.0;
-        for q in 0..m {
-            for x in &a[q * m..q * m + q] {
-                off += 2.0 * x * x;
-            }
-        }
-        off.sqrt()
-    };
-    let mut off = off_norm(a);
-    let mut sweeps = 0;
-    while off > tol {
-        if sweeps == limit {
-            if limit >= JACOBI_MAX_SWEEPS {
-                return Err(LinalgError::NoConvergence { sweeps });
-            }
-            break;
-        }
-        sweeps += 1;
-        for p in 0..m {
-            for q in (p + 1)..m {
-                let apq = a[p + q * m];
-                if apq == 0.0 {
-                    continue;
-                }
-                let (app, aqq) = (a[p + p * m], a[q + q * m]);
-                let t = rotation_tangent((aqq - app) / (2.0 * apq));
-                let c = 1.0 / (1.0 + t * t).sqrt();
-                let s = t * c;
-                let tau = s / (1.0 + c);
-                // A ← A J on columns p, q (contiguous) ...
-                let (sp, sq) = scratch[..2 * m].split_at_mut(m);
-                {
-                    let (cp, cq) = two_columns(a, m, p, q);
-                    rotate_into(cp, cq, s, tau, sp, sq);
-                }
-                sp[p] = app - t * apq;
-                sq[q] = aqq + t * apq;
-                sp[q] = 0.0;
-                sq[p] = 0.0;
-                // ... and A ← Jᵀ A: by symmetry rows p, q become the new columns p, q
-                // (which the rotation also left in sp, sq).
-                for (col, (&xp, &xq)) in a.chunks_exact_mut(m).zip(sp.iter().zip(sq.iter())) {
-                    col[p] = xp;
-                    col[q] = xq;
-                }
-                a[p + p * m] = sp[p];
-                a[q + q * m] = sq[q];
-                a[q + p * m] = 0.0;
-                a[p + q * m] = 0.0;
-                let (vp, vq) = two_columns(v, m, p, q);
-                rotate(vp, vq, s, tau);
-            }
-        }
-        off = off_norm(a);
-    }
-    Ok((sweeps, off))
 }
 
 #[cfg(test)]
