@@ -76,8 +76,7 @@ fn passivity_identity_24_per_level() {
             }
         }
         println!("{clutch:?}: largest residual of (24) {worst:.1e}; closed clutch {}, open valve {}, normal {}", seen[0], seen[1], seen[2]);
-        // Rounding level: 6e-13 to 1.4e-12 measured, depending on the kernels' summation order.
-        assert!(worst < 5e-12, "{worst}");
+        assert!(worst < 1e-12, "{worst}");
         assert!(seen.iter().all(|&s| s > 20), "{seen:?}");
     }
 }
