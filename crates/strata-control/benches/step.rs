@@ -6,17 +6,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
 use std::hint::black_box;
 use strata_control::*;
-use strata_dynamics::{builtin, Model};
+use strata_dynamics::builtin;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-
-fn planar(kind: ControllerKind) -> Controller {
-    let model: Model = builtin::paper_planar6();
-    let mut cfg = ControllerConfig::new(kind, presets::paper_simulation_levels(&model).unwrap());
-    cfg.global_tank = Some(presets::paper_simulation_global_tank());
-    Controller::new(model, cfg).unwrap()
-}
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
@@ -27,7 +20,7 @@ fn bench(c: &mut Criterion) {
     ] {
         // Each iteration steps to the next state of a smooth path (1 kHz), so warm starts
         // see the changes of a real motion rather than a repeated state.
-        let mut ctrl = planar(kind);
+        let mut ctrl = common::planar_controller(kind);
         let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
         let states = common::moving_states(&q, 1000);
         let mut k = 0;

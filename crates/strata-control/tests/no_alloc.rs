@@ -53,11 +53,7 @@ fn control_step_does_not_allocate() {
         ControllerKind::LocalTanks,
         ControllerKind::GlobalTank,
     ] {
-        let model = builtin::paper_planar6();
-        let mut cfg =
-            ControllerConfig::new(kind, presets::paper_simulation_levels(&model).unwrap());
-        cfg.global_tank = Some(presets::paper_simulation_global_tank());
-        let mut c = Controller::new(model, cfg).unwrap();
+        let mut c = common::planar_controller(kind);
         let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
         let qd = DVector::from_element(6, 0.3);
         c.step(&q, &qd).unwrap();
@@ -87,14 +83,8 @@ fn control_step_does_not_allocate() {
         assert_eq!(n, 0, "icub17 {kind:?}: {n} allocations");
 
         // Two levels only: a residual damping level takes the 3 directions left.
-        let model = builtin::paper_planar6();
-        let levels: Vec<_> = presets::paper_simulation_levels(&model)
-            .unwrap()
-            .into_iter()
-            .take(2)
-            .collect();
-        let mut cfg = ControllerConfig::new(kind, levels);
-        cfg.global_tank = Some(presets::paper_simulation_global_tank());
+        let (model, mut cfg) = common::planar_config(kind);
+        cfg.levels.truncate(2);
         let mut c = Controller::new(model, cfg).unwrap();
         let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
         let qd = DVector::from_element(6, 0.3);

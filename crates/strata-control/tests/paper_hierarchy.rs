@@ -5,12 +5,10 @@ use nalgebra::{DMatrix, DVector};
 use strata_control::*;
 use strata_dynamics::{builtin, Data};
 
+mod common;
+
 fn controller(kind: ControllerKind) -> Controller {
-    let model = builtin::paper_planar6();
-    let levels = presets::paper_simulation_levels(&model).unwrap();
-    let mut cfg = ControllerConfig::new(kind, levels);
-    cfg.global_tank = Some(presets::paper_simulation_global_tank());
-    Controller::new(model, cfg).unwrap()
+    common::planar_controller(kind)
 }
 
 fn rel(a: f64, scale: f64) -> f64 {

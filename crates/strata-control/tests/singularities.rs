@@ -3,20 +3,17 @@
 
 use nalgebra::DVector;
 use strata_control::*;
-use strata_dynamics::builtin;
+
+mod common;
 
 #[test]
 fn torques_stay_bounded_through_a_level1_singularity() {
-    let model = builtin::paper_planar6();
     for kind in [
         ControllerKind::Classical,
         ControllerKind::LocalTanks,
         ControllerKind::GlobalTank,
     ] {
-        let mut cfg =
-            ControllerConfig::new(kind, presets::paper_simulation_levels(&model).unwrap());
-        cfg.global_tank = Some(presets::paper_simulation_global_tank());
-        let mut c = Controller::new(model.clone(), cfg).unwrap();
+        let mut c = common::planar_controller(kind);
         let qd = DVector::from_column_slice(&[0.1, 0.3, -0.2, 0.1, 0.2, -0.1]);
         let mut report = Vec::new();
         // All links straight up: the TCP cannot move along y (level 1 loses a rank), and

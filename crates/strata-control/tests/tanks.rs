@@ -9,9 +9,7 @@ use strata_dynamics::builtin;
 mod common;
 
 fn paper(kind: ControllerKind, clutch: Clutch) -> Controller {
-    let model = builtin::paper_planar6();
-    let mut cfg = ControllerConfig::new(kind, presets::paper_simulation_levels(&model).unwrap());
-    cfg.global_tank = Some(presets::paper_simulation_global_tank());
+    let (model, mut cfg) = common::planar_config(kind);
     cfg.clutch = clutch;
     Controller::new(model, cfg).unwrap()
 }

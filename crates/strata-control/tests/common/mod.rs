@@ -49,6 +49,21 @@ pub fn icub_q0(model: &Model) -> DVector<f64> {
     q
 }
 
+/// The paper's simulation (planar 6-DOF robot, five levels, Table I) with the global tank
+/// of Section IV, as a configuration to adjust.
+pub fn planar_config(kind: ControllerKind) -> (strata_dynamics::Model, ControllerConfig) {
+    let model = strata_dynamics::builtin::paper_planar6();
+    let mut cfg = ControllerConfig::new(kind, presets::paper_simulation_levels(&model).unwrap());
+    cfg.global_tank = Some(presets::paper_simulation_global_tank());
+    (model, cfg)
+}
+
+/// [`planar_config`] built.
+pub fn planar_controller(kind: ControllerKind) -> Controller {
+    let (model, cfg) = planar_config(kind);
+    Controller::new(model, cfg).unwrap()
+}
+
 pub fn icub_controller(kind: ControllerKind) -> (Controller, DVector<f64>) {
     let model = icub17();
     let q0 = icub_q0(&model);
