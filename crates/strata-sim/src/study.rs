@@ -857,6 +857,9 @@ pub struct Observation {
     pub holds: bool,
     /// The measured numbers.
     pub measured: String,
+    /// A stricter reading of another observation, reported for information (the paper's
+    /// claim is the other row).
+    pub stricter_reading: bool,
 }
 
 /// The observations of the paper's Section V-B, evaluated on a study with the three
@@ -898,6 +901,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
         expectation: "similar performance on levels 1–2 for all three controllers (RMS task error of each tank controller within 10 % of the level's largest transient from the classical one)".into(),
         holds: similar,
         measured: txt.join("; "),
+        stricter_reading: false,
     });
     // The stricter reading, with what explains a difference: a tank that starts below
     // E_min keeps its clutch open (β = 0) until it has collected E_min.
@@ -929,6 +933,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
                 e(dev)
             )
         },
+        stricter_reading: true,
     });
     // 2. Classical level-3 potential grows far more (rise ≥ 2× both tank controllers').
     let pr = format!("potential_{r}");
@@ -945,6 +950,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
             e(col_max(l, &pr)),
             e(col_max(g, &pr))
         ),
+        stricter_reading: false,
     });
     // 3. Classical: active periods.
     let cs = &c.summary;
@@ -958,6 +964,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
             e(cs.max_energy_increase),
             e(cs.energy_generated)
         ),
+        stricter_reading: false,
     });
     // 4. Both tank controllers passive.
     let (ls, gs) = (&l.summary, &g.summary);
@@ -972,6 +979,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
             e(ls.max_energy_increase),
             e(gs.max_energy_increase)
         ),
+        stricter_reading: false,
     });
     // 5. Level-2 deviation small (paper < 0.031 rad).
     if r >= 2 {
@@ -981,6 +989,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
                 .into(),
             holds: dl < 0.031 && dg < 0.031,
             measured: format!("max: local {} rad, global {} rad", e(dl), e(dg)),
+            stricter_reading: false,
         });
     }
     // 6. Level-3 deviations large compared with level 2.
@@ -997,6 +1006,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
                 e(d3g),
                 e(d2)
             ),
+            stricter_reading: false,
         });
     }
     // 7. Best level-3 performance classical; global better than local.
@@ -1011,6 +1021,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
             e(rl),
             e(rg)
         ),
+        stricter_reading: false,
     });
     let fl = ls.levels[r - 1].final_error;
     let fg = gs.levels[r - 1].final_error;
@@ -1027,6 +1038,7 @@ pub fn experiment_observations(study: &Study) -> Vec<Observation> {
             e(rg),
             e(rl)
         ),
+        stricter_reading: false,
     });
     out
 }

@@ -110,10 +110,7 @@ fn full_scenario_reproduces_the_observations_of_section_v_b() {
             o.measured
         );
     }
-    for o in obs
-        .iter()
-        .filter(|o| !o.expectation.starts_with("(stricter reading)"))
-    {
+    for o in obs.iter().filter(|o| !o.stricter_reading) {
         assert!(o.holds, "{}: {}", o.expectation, o.measured);
     }
     let run = |k| st.runs.iter().find(|r| r.kind == k).unwrap();
