@@ -16,17 +16,25 @@
 //!
 //! # Bounded cost: tracking
 //! A cold design (the first, or after [`ModalDamping::reset`] or a stiffness change) runs
-//! cyclic Jacobi to [`MODAL_TOL`]. A warm design runs at most [`TRACKING_SWEEPS`] sweep(s)
-//! (configurable), so a control step costs the same every cycle. Jacobi converges
-//! quadratically, so when `B` changes by a relative `δ` per call the off-diagonal left
-//! after the sweep settles at `O(δ²)` for well-separated modes; nearly equal modes (the
-//! two arms of a symmetric robot) are mixed less accurately, but `D` hardly depends on
-//! how such modes are split. Measured on a 17-DOF upper body moving at 0.6–1.3 rad/s per
-//! joint at 1 kHz (`strata-control/tests/damping_design.rs`): `D` within `5·10⁻⁵`
-//! (relative) of the exact design; it converges further whenever the motion slows.
-//! Whatever the residual, `D = T Tᵀ` with `T = R U diag(g)` of full rank, so `D` is
-//! always symmetric positive definite — the passivity arguments only need that.
-//! [`ModalDamping::last_residual`] reports the relative off-diagonal of each design.
+//! cyclic Jacobi to [`MODAL_TOL`]. A warm design forms `C = UᵀBU` with the previous
+//! eigenvectors `U` and makes one *frozen-angle pass*: the Jacobi rotation of every pair
+//! `(p, q)` is computed from the entries of this same `C` and accumulated onto `U`, and
+//! the eigenvalues are `c_pp ∓ Σ t_pq c_pq` (second order). Near the diagonal the pair
+//! angles are independent to first order, so one pass leaves an off-diagonal of order
+//! `‖offdiag C‖²`, as a Jacobi sweep does, at a third of its arithmetic and without its
+//! serial chain of square roots (a sweep also rotates `C`, so each angle waits for the
+//! previous rotation). A second pass runs only when the warm start was far off
+//! (relative off-diagonal above [`REPASS_ABOVE`]), at most [`TRACKING_SWEEPS`] passes in
+//! all (configurable), so a control step has a fixed bound on its cost. When `B` changes
+//! by a relative `δ` per call the error settles at `O(δ²)` for well-separated modes;
+//! nearly equal modes (the two arms of a symmetric robot) are mixed less accurately, but
+//! `D` hardly depends on how such modes are split. Measured on a 17-DOF upper body moving
+//! at 0.6–1.3 rad/s per joint at 1 kHz (`strata-control/tests/damping_design.rs`): `D`
+//! within `5·10⁻⁵` (relative) of the exact design; it converges further whenever the
+//! motion slows. Whatever the residual, `D = T Tᵀ` with `T = R U diag(g)` of full rank
+//! and `U` orthogonal (a product of rotations), so `D` is always symmetric positive
+//! definite — the passivity arguments only need that. [`ModalDamping::last_residual`]
+//! reports how far each design's warm start was from diagonal.
 //!
 //! Singular `Φ` (a task at a kinematic singularity, where the task-space inertia is
 //! unbounded) would give unbounded damping; the modal frequencies are floored at
@@ -46,7 +54,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::eigen::{jacobi_sweeps, JACOBI_MAX_SWEEPS};
+use crate::eigen::{jacobi_sweeps, rotation_tangent, two_columns, JACOBI_MAX_SWEEPS};
 use crate::error::{LinalgError, Result};
 use crate::strided::{self, MatMut, MatRef};
 use crate::util::ensure;
@@ -56,8 +64,12 @@ use crate::util::ensure;
 /// exact to about this relative accuracy.
 pub const MODAL_TOL: f64 = 1e-10;
 
-/// Jacobi sweeps per warm design (see the module doc).
-pub const TRACKING_SWEEPS: usize = 1;
+/// Most frozen-angle passes of a warm design (see the module doc).
+pub const TRACKING_SWEEPS: usize = 2;
+
+/// A warm design runs its second pass only when the warm start's relative off-diagonal
+/// `‖offdiag(UᵀBU)‖_F / ‖B‖_F` exceeds this (a large change since the last design).
+pub const REPASS_ABOVE: f64 = 1e-2;
 
 /// Floor on the modal frequencies squared, relative to the largest (see the module doc).
 pub const MODAL_FLOOR: f64 = 1e-12;
@@ -74,7 +86,9 @@ pub struct ModalDamping {
     r: DMatrix<f64>,
     /// Whether `R` is diagonal (then `RᵀΦR` and `R U` are scalings).
     r_diagonal: bool,
+    bm: Vec<f64>,
     b: Vec<f64>,
+    lam: Vec<f64>,
     u: Vec<f64>,
     t: Vec<f64>,
     warm: bool,
@@ -95,7 +109,9 @@ impl ModalDamping {
             m,
             r: DMatrix::zeros(m, m),
             r_diagonal: true,
+            bm: vec![0.0; m * m],
             b: vec![0.0; m * m],
+            lam: vec![0.0; m],
             u: vec![0.0; m * m],
             t: vec![0.0; m * m],
             warm: false,
@@ -137,14 +153,17 @@ impl ModalDamping {
         Ok(())
     }
 
-    /// Sets the sweep limit of warm designs (`≥ 1`; `JACOBI_MAX_SWEEPS` makes every design
-    /// converge to [`MODAL_TOL`] at a cost that depends on how far `B` moved).
+    /// Sets the pass limit of warm designs (`≥ 1`; `JACOBI_MAX_SWEEPS` makes every design
+    /// run cyclic Jacobi to [`MODAL_TOL`] instead, at a cost that depends on how far `B`
+    /// moved).
     pub fn with_warm_sweeps(mut self, sweeps: usize) -> Self {
         self.warm_sweeps = sweeps.clamp(1, JACOBI_MAX_SWEEPS);
         self
     }
 
-    /// Relative off-diagonal `‖offdiag(UᵀBU)‖_F / ‖B‖_F` left by the last design.
+    /// Relative off-diagonal `‖offdiag(UᵀBU)‖_F / ‖B‖_F` of the last design's starting
+    /// point: for a warm design, the previous eigenvectors on the new `B` (a pass leaves
+    /// about its square); for a converged design, what is left after it.
     pub fn last_residual(&self) -> f64 {
         self.residual
     }
@@ -154,7 +173,8 @@ impl ModalDamping {
         self.m
     }
 
-    /// Jacobi sweeps used by the last design (0 when the warm start was already exact).
+    /// Jacobi sweeps (cold) or frozen-angle passes (warm) of the last design (0 when the
+    /// warm start was already exact).
     pub fn last_sweeps(&self) -> usize {
         self.sweeps
     }
@@ -201,7 +221,7 @@ impl ModalDamping {
             for c in 0..m {
                 for i in 0..m {
                     let v = 0.5 * (phi.at(i, c) + phi.at(c, i));
-                    self.b[i + c * m] = rs[i + i * m] * v * rs[c + c * m];
+                    self.bm[i + c * m] = rs[i + i * m] * v * rs[c + c * m];
                 }
             }
         } else {
@@ -222,63 +242,77 @@ impl ModalDamping {
                 MatRef::new(&self.t, m, m, m)?,
                 crate::Op::N,
                 0.0,
-                MatMut::new(&mut self.b, m, m, m)?,
+                MatMut::new(&mut self.bm, m, m, m)?,
             )?;
-            symmetrize(&mut self.b, m);
+            symmetrize(&mut self.bm, m);
         }
-        if !self.b.iter().all(|x| x.is_finite()) {
+        if !self.bm.iter().all(|x| x.is_finite()) {
             return Err(LinalgError::NonFinite);
         }
-        let fro = self.b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let fro = self.bm.iter().map(|x| x * x).sum::<f64>().sqrt();
         if self.designs.is_multiple_of(REORTHONORMALIZE_EVERY) && self.warm {
             gram_schmidt(&mut self.u, m);
         }
         self.designs = self.designs.wrapping_add(1);
         if self.warm {
-            // b ← Uᵀ B U (t = B U).
-            strided::gemm(
-                1.0,
-                MatRef::new(&self.b, m, m, m)?,
-                crate::Op::N,
-                MatRef::new(&self.u, m, m, m)?,
-                crate::Op::N,
-                0.0,
-                MatMut::new(&mut self.t, m, m, m)?,
-            )?;
-            strided::gemm_tn_symmetric(
-                1.0,
-                MatRef::new(&self.u, m, m, m)?,
-                MatRef::new(&self.t, m, m, m)?,
-                MatMut::new(&mut self.b, m, m, m)?,
-            )?;
+            self.project_onto_u(m)?;
         } else {
+            self.b.copy_from_slice(&self.bm);
             self.u.fill(0.0);
             for i in 0..m {
                 self.u[i + i * m] = 1.0;
             }
         }
-        let limit = if self.warm {
-            self.warm_sweeps
-        } else {
-            JACOBI_MAX_SWEEPS
-        };
         let tol = MODAL_TOL * fro;
-        let (sweeps, off) = jacobi_sweeps(&mut self.b, &mut self.u, &mut self.t, m, tol, limit);
-        if off > tol && limit >= JACOBI_MAX_SWEEPS {
-            return Err(LinalgError::NoConvergence { sweeps });
+        if self.warm && self.warm_sweeps < JACOBI_MAX_SWEEPS {
+            // Tracking: one pass of rotations with angles all taken from this `UᵀBU`
+            // (see the module doc), a second only when the warm start was far off.
+            let mut off = off_diagonal_norm(&self.b, m);
+            self.residual = if fro > 0.0 { off / fro } else { 0.0 };
+            let mut passes = 0;
+            for j in 0..m {
+                self.lam[j] = self.b[j + j * m];
+            }
+            while off > tol && passes < self.warm_sweeps {
+                frozen_angle_pass(&self.b, &mut self.u, &mut self.lam, m);
+                passes += 1;
+                if off <= REPASS_ABOVE * fro || passes == self.warm_sweeps {
+                    break;
+                }
+                self.project_onto_u(m)?;
+                off = off_diagonal_norm(&self.b, m);
+            }
+            self.sweeps = passes;
+        } else {
+            // Cold (or converged on request): cyclic Jacobi to the tolerance.
+            let (sweeps, off) = jacobi_sweeps(
+                &mut self.b,
+                &mut self.u,
+                &mut self.t,
+                m,
+                tol,
+                JACOBI_MAX_SWEEPS,
+            );
+            if off > tol {
+                return Err(LinalgError::NoConvergence { sweeps });
+            }
+            self.sweeps = sweeps;
+            self.residual = if fro > 0.0 { off / fro } else { 0.0 };
+            for j in 0..m {
+                self.lam[j] = self.b[j + j * m];
+            }
         }
-        self.sweeps = sweeps;
-        self.residual = if fro > 0.0 { off / fro } else { 0.0 };
         self.warm = true;
         // Gains per mode 2ζ / sqrt(s_j), s floored; a clearly negative s is an error.
-        let smax = (0..m).map(|j| self.b[j + j * m]).fold(0.0, f64::max);
+        let smax = self.lam.iter().copied().fold(0.0, f64::max);
         if smax.is_nan() || smax <= 0.0 {
             return Err(LinalgError::NotPositiveSemidefinite { index: 0 });
         }
+        let rs = self.r.as_slice();
         // T = R U diag(sqrt(2ζ / sqrt(s))), D = T Tᵀ = Sᵀ S with S = Tᵀ (row j of S is
         // column j of T), so D is a symmetric product of contiguous columns.
         for j in 0..m {
-            let s = self.b[j + j * m];
+            let s = self.lam[j];
             if s < -crate::eigen::PSD_REL_TOL * smax {
                 return Err(LinalgError::NotPositiveSemidefinite { index: j });
             }
@@ -297,6 +331,72 @@ impl ModalDamping {
         let st = MatRef::new(&self.t, m, m, m)?;
         strided::gemm_tn_symmetric(1.0, st, st, d.reborrow())?;
         Ok(())
+    }
+}
+
+impl ModalDamping {
+    /// `b ← Uᵀ B U` (through `t = B U`).
+    fn project_onto_u(&mut self, m: usize) -> Result<()> {
+        strided::gemm(
+            1.0,
+            MatRef::new(&self.bm, m, m, m)?,
+            crate::Op::N,
+            MatRef::new(&self.u, m, m, m)?,
+            crate::Op::N,
+            0.0,
+            MatMut::new(&mut self.t, m, m, m)?,
+        )?;
+        strided::gemm_tn_symmetric(
+            1.0,
+            MatRef::new(&self.u, m, m, m)?,
+            MatRef::new(&self.t, m, m, m)?,
+            MatMut::new(&mut self.b, m, m, m)?,
+        )
+    }
+}
+
+/// `‖offdiag(a)‖_F` of a symmetric contiguous `m × m` matrix.
+fn off_diagonal_norm(a: &[f64], m: usize) -> f64 {
+    let mut off = 0.0;
+    for q in 0..m {
+        off += strided::dot(&a[q * m..q * m + q], &a[q * m..q * m + q]);
+    }
+    (2.0 * off).sqrt()
+}
+
+/// One cyclic pass of Jacobi rotations whose angles all come from the given nearly
+/// diagonal `c = UᵀBU` (left unchanged), accumulated onto the columns of `u`; `lam`
+/// receives the eigenvalue estimates `c_pp ∓ Σ t_pq c_pq`, exact to second order in the
+/// off-diagonal like the rotated diagonal of a sweep.
+///
+/// Why not a sweep: a sweep also rotates `c` itself, so every angle waits for the
+/// previous rotation (a serial chain of square roots and divisions) and costs three times
+/// the arithmetic. Near the diagonal the angles are independent to first order, so taking
+/// them all from the same `c` converges at the same quadratic rate per pass.
+fn frozen_angle_pass(c: &[f64], u: &mut [f64], lam: &mut [f64], m: usize) {
+    for (j, l) in lam.iter_mut().enumerate() {
+        *l = c[j + j * m];
+    }
+    for q in 1..m {
+        let cq = &c[q * m..q * m + m];
+        let cqq = cq[q];
+        for p in 0..q {
+            let cpq = cq[p];
+            if cpq == 0.0 {
+                continue;
+            }
+            let t = rotation_tangent((cqq - c[p + p * m]) / (2.0 * cpq));
+            let cs = 1.0 / (1.0 + t * t).sqrt();
+            let sn = t * cs;
+            lam[p] -= t * cpq;
+            lam[q] += t * cpq;
+            let (up, uq) = two_columns(u, m, p, q);
+            for (x, y) in up.iter_mut().zip(uq.iter_mut()) {
+                let (a, b) = (*x, *y);
+                *x = cs * a - sn * b;
+                *y = sn * a + cs * b;
+            }
+        }
     }
 }
 
@@ -375,7 +475,20 @@ mod tests {
                         let err = (&d - &want).norm() / want.norm();
                         let bound = if exact || step >= 5 { 1e-9 } else { 1e-4 };
                         assert!(err < bound, "{kind} m={m} step {step} exact {exact}: {err}");
-                        assert!(design.last_residual() < 1e-3);
+                        // How far the warm start was: about the 1 % change, then its
+                        // square after a pass on an unchanged inertia.
+                        let residual_bound = if exact {
+                            1e-9
+                        } else if step >= 5 {
+                            1e-6
+                        } else {
+                            2e-2
+                        };
+                        assert!(
+                            design.last_residual() < residual_bound,
+                            "{kind} m={m} step {step} exact {exact}: residual {}",
+                            design.last_residual()
+                        );
                         assert_eq!(d, d.transpose());
                         assert!(
                             d.clone().cholesky().is_some(),

@@ -45,6 +45,7 @@ pub struct MatMut<'a> {
     ld: usize,
 }
 
+#[inline]
 fn fits(len: usize, nrows: usize, ncols: usize, ld: usize) -> bool {
     nrows <= ld && (nrows == 0 || ncols == 0 || (ncols - 1) * ld + nrows <= len)
 }
@@ -53,6 +54,7 @@ impl<'a> MatRef<'a> {
     /// A block over `data` with leading dimension `ld ≥ nrows`.
     ///
     /// Errors: `DimensionMismatch` if `data` is too short for the shape.
+    #[inline]
     pub fn new(data: &'a [f64], nrows: usize, ncols: usize, ld: usize) -> Result<Self> {
         ensure(
             fits(data.len(), nrows, ncols, ld),
@@ -67,11 +69,13 @@ impl<'a> MatRef<'a> {
     }
 
     /// Number of rows.
+    #[inline]
     pub fn nrows(&self) -> usize {
         self.nrows
     }
 
     /// Number of columns.
+    #[inline]
     pub fn ncols(&self) -> usize {
         self.ncols
     }
@@ -95,6 +99,7 @@ impl<'a> MatRef<'a> {
 
     /// The sub-block of `nr × nc` entries starting at `(r0, c0)` (panics if it does not
     /// fit, like slicing).
+    #[inline]
     pub fn block(self, r0: usize, c0: usize, nr: usize, nc: usize) -> Self {
         assert!(
             r0 + nr <= self.nrows && c0 + nc <= self.ncols,
@@ -110,12 +115,14 @@ impl<'a> MatRef<'a> {
     }
 
     /// The first `nr` rows.
+    #[inline]
     pub fn top(self, nr: usize) -> Self {
         let nc = self.ncols;
         self.block(0, 0, nr, nc)
     }
 
     /// The first `nc` columns.
+    #[inline]
     pub fn left(self, nc: usize) -> Self {
         let nr = self.nrows;
         self.block(0, 0, nr, nc)
@@ -126,6 +133,7 @@ impl<'a> MatMut<'a> {
     /// A block over `data` with leading dimension `ld ≥ nrows`.
     ///
     /// Errors: `DimensionMismatch` if `data` is too short for the shape.
+    #[inline]
     pub fn new(data: &'a mut [f64], nrows: usize, ncols: usize, ld: usize) -> Result<Self> {
         ensure(
             fits(data.len(), nrows, ncols, ld),
@@ -140,16 +148,19 @@ impl<'a> MatMut<'a> {
     }
 
     /// Number of rows.
+    #[inline]
     pub fn nrows(&self) -> usize {
         self.nrows
     }
 
     /// Number of columns.
+    #[inline]
     pub fn ncols(&self) -> usize {
         self.ncols
     }
 
     /// A read-only view of the same block.
+    #[inline]
     pub fn as_ref(&self) -> MatRef<'_> {
         MatRef {
             data: self.data,
@@ -160,6 +171,7 @@ impl<'a> MatMut<'a> {
     }
 
     /// A shorter-lived mutable view of the same block (to pass it on and use it again).
+    #[inline]
     pub fn reborrow(&mut self) -> MatMut<'_> {
         MatMut {
             data: self.data,
@@ -198,6 +210,7 @@ impl<'a> MatMut<'a> {
 
     /// The sub-block of `nr × nc` entries starting at `(r0, c0)` (panics if it does not
     /// fit).
+    #[inline]
     pub fn block(self, r0: usize, c0: usize, nr: usize, nc: usize) -> Self {
         assert!(
             r0 + nr <= self.nrows && c0 + nc <= self.ncols,
@@ -213,18 +226,21 @@ impl<'a> MatMut<'a> {
     }
 
     /// The first `nr` rows.
+    #[inline]
     pub fn top(self, nr: usize) -> Self {
         let nc = self.ncols;
         self.block(0, 0, nr, nc)
     }
 
     /// The first `nc` columns.
+    #[inline]
     pub fn left(self, nc: usize) -> Self {
         let nr = self.nrows;
         self.block(0, 0, nr, nc)
     }
 
     /// Sets every entry of the block to `v`.
+    #[inline]
     pub fn fill(&mut self, v: f64) {
         for j in 0..self.ncols {
             self.col_mut(j).fill(v);
@@ -245,6 +261,7 @@ impl<'a> MatMut<'a> {
 }
 
 impl<'a> From<&'a DMatrix<f64>> for MatRef<'a> {
+    #[inline]
     fn from(m: &'a DMatrix<f64>) -> Self {
         Self {
             data: m.as_slice(),
@@ -256,6 +273,7 @@ impl<'a> From<&'a DMatrix<f64>> for MatRef<'a> {
 }
 
 impl<'a> From<&'a DVector<f64>> for MatRef<'a> {
+    #[inline]
     fn from(v: &'a DVector<f64>) -> Self {
         Self {
             data: v.as_slice(),
@@ -268,6 +286,7 @@ impl<'a> From<&'a DVector<f64>> for MatRef<'a> {
 
 impl<'a> From<&'a [f64]> for MatRef<'a> {
     /// A column vector.
+    #[inline]
     fn from(v: &'a [f64]) -> Self {
         Self {
             data: v,
@@ -279,6 +298,7 @@ impl<'a> From<&'a [f64]> for MatRef<'a> {
 }
 
 impl<'a> From<&'a mut DMatrix<f64>> for MatMut<'a> {
+    #[inline]
     fn from(m: &'a mut DMatrix<f64>) -> Self {
         let (nrows, ncols) = m.shape();
         Self {
@@ -291,6 +311,7 @@ impl<'a> From<&'a mut DMatrix<f64>> for MatMut<'a> {
 }
 
 impl<'a> From<&'a mut DVector<f64>> for MatMut<'a> {
+    #[inline]
     fn from(v: &'a mut DVector<f64>) -> Self {
         let n = v.len();
         Self {
@@ -304,6 +325,7 @@ impl<'a> From<&'a mut DVector<f64>> for MatMut<'a> {
 
 impl<'a> From<&'a mut [f64]> for MatMut<'a> {
     /// A column vector.
+    #[inline]
     fn from(v: &'a mut [f64]) -> Self {
         let n = v.len();
         Self {
