@@ -214,8 +214,8 @@ pub struct LevelState {
     pub x_hat: DVector<f64>,
     k_quad: DMatrix<f64>,
     k_design: DMatrix<f64>,
-    /// Damping matrix used this step.
-    pub damping: DMatrix<f64>,
+    /// Damping matrix (the given one; unused when designed from a ratio).
+    damping: DMatrix<f64>,
     damping_ratio: Option<f64>,
     drift_gain: f64,
     /// `ẋ_i`, `κ_i`, `w_i`, `ŵ_i`, `x̂̇_i`, `F_i`.
@@ -279,8 +279,8 @@ impl LevelState {
         &self.k_design
     }
 
-    /// For a damping ratio: the relative off-diagonal `‖offdiag(UᵀBU)‖_F / ‖B‖_F` left
-    /// by this step's modal design (see [`strata_linalg::modal`]); 0 otherwise.
+    /// For a damping ratio: the relative off-diagonal `‖offdiag(UᵀBU)‖_F / ‖B‖_F` of
+    /// this step's modal design's warm start (see [`strata_linalg::modal`]); 0 otherwise.
     pub fn damping_design_residual(&self) -> f64 {
         if self.damping_ratio.is_some() {
             self.damping_design.last_residual()
@@ -288,6 +288,54 @@ impl LevelState {
             0.0
         }
     }
+
+    /// The damping matrix `D_i` of the last evaluation: the given matrix, or this step's
+    /// modal design for a damping ratio. (Allocates: for reports and tests; the control
+    /// step itself only applies `D_i` to vectors, through the design's factor.)
+    pub fn damping(&self) -> DMatrix<f64> {
+        let mut d = self.damping.clone();
+        if self.damping_ratio.is_some() {
+            // The factor exists once the controller has evaluated; before that, zeros.
+            if self
+                .damping_design
+                .write_matrix(MatMut::from(&mut d))
+                .is_err()
+            {
+                d.fill(0.0);
+            }
+        }
+        d
+    }
+
+    /// `tmp_m = D_i y` for `y` = `κ_i` or `x̂̇_i`.
+    fn apply_damping(&mut self, which: Which) -> Result<()> {
+        let y = match which {
+            Which::Kappa => &self.kappa,
+            Which::XHatDot => &self.x_hat_dot,
+        };
+        if self.damping_ratio.is_some() {
+            self.damping_design
+                .apply(y.as_slice(), self.tmp_m.as_mut_slice())?;
+        } else {
+            strided::gemm(
+                1.0,
+                MatRef::from(&self.damping),
+                Op::N,
+                MatRef::from(y),
+                Op::N,
+                0.0,
+                MatMut::from(&mut self.tmp_m),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The vector [`LevelState::apply_damping`] multiplies.
+#[derive(Clone, Copy)]
+enum Which {
+    Kappa,
+    XHatDot,
 }
 
 /// A hierarchical impedance controller (classical, local tanks or global tank).
@@ -896,11 +944,7 @@ impl Controller {
                 let phi = hl
                     .task_inverse_inertia()
                     .ok_or_else(|| ControlError::Numerical("task inertia not computed".into()))?;
-                lvl.damping_design.design(
-                    MatRef::from(phi),
-                    zeta,
-                    MatMut::from(&mut lvl.damping),
-                )?;
+                lvl.damping_design.design_factor(MatRef::from(phi), zeta)?;
             }
             // Error in original coordinates.
             let mut err2 = 0.0_f64;
@@ -986,15 +1030,7 @@ impl Controller {
                 lvl.w_hat.copy_from(&lvl.w);
                 lvl.w_hat.axpy(lvl.drift_gain, &lvl.tmp_m2, 1.0);
                 // flow(β) = κᵀDκ + β ŵᵀ(Dκ − ∇V)
-                strided::gemm(
-                    1.0,
-                    MatRef::from(&lvl.damping),
-                    Op::N,
-                    MatRef::from(&lvl.kappa),
-                    Op::N,
-                    0.0,
-                    MatMut::from(&mut lvl.tmp_m),
-                )?;
+                lvl.apply_damping(Which::Kappa)?;
                 let base = lvl.kappa.dot(&lvl.tmp_m);
                 lvl.tmp_m -= &lvl.grad;
                 let c = lvl.w_hat.dot(&lvl.tmp_m);
@@ -1047,15 +1083,7 @@ impl Controller {
                 lvl.x_hat_dot.copy_from(&lvl.x_dot);
             }
             // F = −∇V − D x̂̇   (x̂̇ = ẋ without tank)
-            strided::gemm(
-                1.0,
-                MatRef::from(&lvl.damping),
-                Op::N,
-                MatRef::from(&lvl.x_hat_dot),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.tmp_m),
-            )?;
+            lvl.apply_damping(Which::XHatDot)?;
             for ((f, g), dx) in lvl
                 .force
                 .iter_mut()

@@ -860,13 +860,19 @@ fn level_basis(
                 )?;
             }
             // G = W Jᵀ (= J N Jᵀ), exactly symmetric so round-off cannot make the
-            // pivoting asymmetric.
-            strided::gemm_tn_symmetric(
-                1.0,
-                MatRef::from(&lvl.wt).left(m),
-                MatRef::from(&lvl.jt),
-                MatMut::from(&mut lvl.g).block(0, 0, m, m),
-            )?;
+            // pivoting asymmetric. On the first level N = M⁻¹, so G is Φ if computed.
+            if kp == 0 && lvl.want_phi {
+                MatMut::from(&mut lvl.g)
+                    .block(0, 0, m, m)
+                    .copy_from(MatRef::from(&lvl.phi))?;
+            } else {
+                strided::gemm_tn_symmetric(
+                    1.0,
+                    MatRef::from(&lvl.wt).left(m),
+                    MatRef::from(&lvl.jt),
+                    MatMut::from(&mut lvl.g).block(0, 0, m, m),
+                )?;
+            }
             // Scale of the unprojected task, max_a ‖J_a‖² · max diag(M⁻¹): within a
             // factor n of max diag(J M⁻¹ Jᵀ), and enough for a relative threshold.
             let jmax = (0..m)

@@ -25,7 +25,7 @@ fn tracked_modal_damping_stays_close_to_the_exact_design() {
             let m = phi.nrows();
             let mut exact = DMatrix::zeros(m, m);
             damping_from_ratio(lvl.design_stiffness(), &lambda, 0.7, &mut exact, &mut ws).unwrap();
-            let err = (&lvl.damping - &exact).norm() / exact.norm();
+            let err = (&lvl.damping() - &exact).norm() / exact.norm();
             // The first step is a cold, fully converged design.
             if step == 0 {
                 assert!(err < 1e-9, "level {} cold design: {err}", li + 1);
@@ -33,7 +33,7 @@ fn tracked_modal_damping_stays_close_to_the_exact_design() {
             worst[li] = worst[li].max(err);
             worst_residual = worst_residual.max(lvl.damping_design_residual());
             assert!(
-                lvl.damping.clone().cholesky().is_some(),
+                lvl.damping().cholesky().is_some(),
                 "D must stay positive definite"
             );
         }

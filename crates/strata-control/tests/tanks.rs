@@ -55,7 +55,13 @@ fn passivity_identity_24_per_level() {
                 let s_pot_dot = l.grad.dot(&l.x_hat_dot) + l.tank_rate;
                 let port = -qd.dot(&l.tau_p);
                 let rhs = port - l.alpha * l.flow;
-                let scale = port.abs() + l.flow.abs() + l.grad.norm() * l.x_hat_dot.norm() + 1e-9;
+                // Each side is a sum of products whose rounding is relative to the
+                // magnitudes multiplied, not to the (possibly cancelling) result:
+                // |q̇|·|τ_p| for the port, |∇V|·|x̂̇| for the potential rate.
+                let scale = qd.norm() * l.tau_p.norm()
+                    + l.flow.abs()
+                    + l.grad.norm() * l.x_hat_dot.norm()
+                    + 1e-9;
                 worst = worst.max((s_pot_dot - rhs).abs() / scale);
                 assert!(
                     s_pot_dot <= port + 1e-10 * scale,
@@ -285,7 +291,7 @@ fn gains_change_between_steps_with_validation() {
         .is_err());
     c.set_damping(0, &Damping::Ratio(0.7)).unwrap();
     c.step(&q, &DVector::zeros(6)).unwrap();
-    let d = &c.levels()[0].damping;
+    let d = &c.levels()[0].damping();
     assert!(d[(0, 0)] > 0.0 && (d - d.transpose()).norm() < 1e-9);
     assert!(c
         .set_damping(1, &Damping::Matrix(DMatrix::from_element(1, 1, -2.0)))

@@ -91,6 +91,7 @@ pub struct ModalDamping {
     lam: Vec<f64>,
     u: Vec<f64>,
     t: Vec<f64>,
+    sy: Vec<f64>,
     warm: bool,
     designs: u32,
     sweeps: usize,
@@ -114,6 +115,7 @@ impl ModalDamping {
             lam: vec![0.0; m],
             u: vec![0.0; m * m],
             t: vec![0.0; m * m],
+            sy: vec![0.0; m],
             warm: false,
             designs: 0,
             sweeps: 0,
@@ -193,19 +195,73 @@ impl ModalDamping {
     /// `NoConvergence` (bounded by [`JACOBI_MAX_SWEEPS`]). On error `d` is zero-filled
     /// and the warm start is dropped. No allocation.
     pub fn design(&mut self, phi: MatRef<'_>, zeta: f64, mut d: MatMut<'_>) -> Result<()> {
-        let r = self.design_inner(phi, zeta, d.reborrow());
+        let r = ensure(
+            d.nrows() == self.m && d.ncols() == self.m,
+            "modal damping: d must be m x m",
+        )
+        .and_then(|()| self.design_factor(phi, zeta))
+        .and_then(|()| self.write_matrix(d.reborrow()));
         if r.is_err() {
             d.fill(0.0);
+        }
+        r
+    }
+
+    /// The design of [`ModalDamping::design`] kept as its factor, `D = Sᵀ S`, without
+    /// forming the `m × m` product: a controller only needs `D y`
+    /// ([`ModalDamping::apply`]), at `2m²` per product instead of `m³/2` for `D`.
+    ///
+    /// Errors as [`ModalDamping::design`]; on error the factor is zero (so `D y = 0`)
+    /// and the warm start is dropped.
+    pub fn design_factor(&mut self, phi: MatRef<'_>, zeta: f64) -> Result<()> {
+        let r = self.design_inner(phi, zeta);
+        if r.is_err() {
+            self.t.fill(0.0);
             self.warm = false;
         }
         r
     }
 
-    fn design_inner(&mut self, phi: MatRef<'_>, zeta: f64, mut d: MatMut<'_>) -> Result<()> {
+    /// `out = D y` for the last design (`y`, `out` of length `m`). No allocation.
+    pub fn apply(&mut self, y: &[f64], out: &mut [f64]) -> Result<()> {
         let m = self.m;
         ensure(
-            phi.nrows() == m && phi.ncols() == m && d.nrows() == m && d.ncols() == m,
-            "modal damping: phi and d must be m x m",
+            y.len() == m && out.len() == m,
+            "modal damping: y and out must have length m",
+        )?;
+        let st = MatRef::new(&self.t, m, m, m)?;
+        strided::gemm(
+            1.0,
+            st,
+            crate::Op::N,
+            MatRef::from(y),
+            crate::Op::N,
+            0.0,
+            MatMut::new(&mut self.sy, m, 1, m)?,
+        )?;
+        strided::gemm(
+            1.0,
+            st,
+            crate::Op::T,
+            MatRef::from(&self.sy[..]),
+            crate::Op::N,
+            0.0,
+            MatMut::new(out, m, 1, m)?,
+        )
+    }
+
+    /// Writes the last design's `D` (`m × m`, exactly symmetric) into `d`.
+    pub fn write_matrix(&self, d: MatMut<'_>) -> Result<()> {
+        let m = self.m;
+        let st = MatRef::new(&self.t, m, m, m)?;
+        strided::gemm_tn_symmetric(1.0, st, st, d)
+    }
+
+    fn design_inner(&mut self, phi: MatRef<'_>, zeta: f64) -> Result<()> {
+        let m = self.m;
+        ensure(
+            phi.nrows() == m && phi.ncols() == m,
+            "modal damping: phi must be m x m",
         )?;
         if !(zeta.is_finite() && zeta > 0.0) {
             return Err(LinalgError::InvalidArgument {
@@ -328,8 +384,6 @@ impl ModalDamping {
                 self.t[j + i * m] = tij * g;
             }
         }
-        let st = MatRef::new(&self.t, m, m, m)?;
-        strided::gemm_tn_symmetric(1.0, st, st, d.reborrow())?;
         Ok(())
     }
 }
@@ -498,6 +552,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn factor_applies_the_same_damping_as_the_matrix() {
+        let k = spd(5, 3, 1.0) * 50.0;
+        let phi = spd(5, 5, 0.2);
+        let mut design = ModalDamping::new(&k).unwrap();
+        let mut d = DMatrix::zeros(5, 5);
+        design
+            .design(MatRef::from(&phi), 0.7, MatMut::from(&mut d))
+            .unwrap();
+        let y: Vec<f64> = (0..5).map(|i| 0.3 * i as f64 - 0.5).collect();
+        let mut dy = vec![0.0; 5];
+        design.apply(&y, &mut dy).unwrap();
+        let want = &d * nalgebra::DVector::from_column_slice(&y);
+        for (a, b) in dy.iter().zip(want.iter()) {
+            assert!((a - b).abs() < 1e-12 * want.norm(), "{a} vs {b}");
+        }
+        assert!(design.apply(&y[..4], &mut dy).is_err());
     }
 
     #[test]

@@ -541,6 +541,40 @@ fn dot2(x: &[f64], y0: &[f64], y1: &[f64]) -> (f64, f64) {
     (t0, t1)
 }
 
+/// The four dots `(x0·y0, x1·y0, x0·y1, x1·y1)` in one pass (two-lane partial sums):
+/// each loaded piece serves two dots, and the reductions are shared by four outputs,
+/// which is what dominates on the short (n ≲ 20) columns of a controller.
+#[inline]
+fn dot2x2(x0: &[f64], x1: &[f64], y0: &[f64], y1: &[f64]) -> [f64; 4] {
+    let n = x0.len().min(x1.len()).min(y0.len()).min(y1.len());
+    let (x0c, x0r) = x0[..n].as_chunks::<2>();
+    let (x1c, x1r) = x1[..n].as_chunks::<2>();
+    let (y0c, y0r) = y0[..n].as_chunks::<2>();
+    let (y1c, y1r) = y1[..n].as_chunks::<2>();
+    let mut s = [[0.0; 2]; 4];
+    for (((a0, a1), b0), b1) in x0c.iter().zip(x1c).zip(y0c).zip(y1c) {
+        for t in 0..2 {
+            s[0][t] += a0[t] * b0[t];
+            s[1][t] += a1[t] * b0[t];
+            s[2][t] += a0[t] * b1[t];
+            s[3][t] += a1[t] * b1[t];
+        }
+    }
+    let mut r = [
+        s[0][0] + s[0][1],
+        s[1][0] + s[1][1],
+        s[2][0] + s[2][1],
+        s[3][0] + s[3][1],
+    ];
+    if let ([a0], [a1], [b0], [b1]) = (x0r, x1r, y0r, y1r) {
+        r[0] += a0 * b0;
+        r[1] += a1 * b0;
+        r[2] += a0 * b1;
+        r[3] += a1 * b1;
+    }
+    r
+}
+
 /// `c = α aᵀ op(b) + β c`: each entry a dot of a contiguous column of `a` (with
 /// `op(b) = b`, two columns of `b` per pass over a column of `a`).
 #[inline]
@@ -548,9 +582,19 @@ fn gemm_dots(alpha: f64, a: MatRef<'_>, b: MatRef<'_>, op_b: Op, beta: f64, c: &
     let n = c.ncols;
     let mut j = 0;
     if op_b == Op::N {
+        let m = c.nrows;
         while j + 2 <= n {
             let (b0, b1) = (b.col(j), b.col(j + 1));
-            for i in 0..c.nrows {
+            let mut i = 0;
+            while i + 2 <= m {
+                let s = dot2x2(a.col(i), a.col(i + 1), b0, b1);
+                store(c.at_mut(i, j), alpha, s[0], beta);
+                store(c.at_mut(i + 1, j), alpha, s[1], beta);
+                store(c.at_mut(i, j + 1), alpha, s[2], beta);
+                store(c.at_mut(i + 1, j + 1), alpha, s[3], beta);
+                i += 2;
+            }
+            if i < m {
                 let (s0, s1) = dot2(a.col(i), b0, b1);
                 store(c.at_mut(i, j), alpha, s0, beta);
                 store(c.at_mut(i, j + 1), alpha, s1, beta);
@@ -591,19 +635,31 @@ pub fn gemm_tn_symmetric(
         b.ncols == m && b.nrows == a.nrows && c.nrows == m && c.ncols == m,
         "symmetric gemm: shapes",
     )?;
-    for j in 0..m {
-        let bj = b.col(j);
+    // Lower triangle in 2 × 2 blocks of dots (columns j, j + 1; rows i, i + 1 ≥ j): on a
+    // diagonal block the entry above the diagonal is computed and dropped.
+    let mut j = 0;
+    while j + 2 <= m {
+        let (b0, b1) = (b.col(j), b.col(j + 1));
         let mut i = j;
         while i + 2 <= m {
-            // Rows i, i + 1 of column j: two columns of a against one of b.
-            let (s0, s1) = dot2(bj, a.col(i), a.col(i + 1));
-            *c.at_mut(i, j) = alpha * s0;
-            *c.at_mut(i + 1, j) = alpha * s1;
+            let s = dot2x2(a.col(i), a.col(i + 1), b0, b1);
+            *c.at_mut(i, j) = alpha * s[0];
+            *c.at_mut(i + 1, j) = alpha * s[1];
+            if i > j {
+                *c.at_mut(i, j + 1) = alpha * s[2];
+            }
+            *c.at_mut(i + 1, j + 1) = alpha * s[3];
             i += 2;
         }
         if i < m {
-            *c.at_mut(i, j) = alpha * dot(a.col(i), bj);
+            let (s0, s1) = dot2(a.col(i), b0, b1);
+            *c.at_mut(i, j) = alpha * s0;
+            *c.at_mut(i, j + 1) = alpha * s1;
         }
+        j += 2;
+    }
+    if j < m {
+        *c.at_mut(j, j) = alpha * dot(a.col(j), b.col(j));
     }
     for j in 0..m {
         for i in j + 1..m {
