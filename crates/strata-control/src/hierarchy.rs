@@ -68,6 +68,11 @@ pub struct LevelDecoupling {
     /// (then `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` are gathers from `M⁻¹`).
     selection: Vec<usize>,
     is_selection: bool,
+    /// `J̇ = 0` this step (joint selections): the `J̇` products are skipped.
+    jdot_zero: bool,
+    /// For unit kept rows (joint selections and remaining-space bases): the column of
+    /// each kept row's unit entry, so products with `J_pᵀ` are gathers.
+    unit_cols: Vec<usize>,
     /// `W_iᵀ = N_i J_iᵀ` (projected) or `N_i` (remaining), `n × cap`.
     wt: DMatrix<f64>,
     g: DMatrix<f64>,
@@ -82,9 +87,8 @@ pub struct LevelDecoupling {
     pub(crate) zt: DMatrix<f64>,
     zdt: DMatrix<f64>,
     pub(crate) xt: DMatrix<f64>,
-    /// Cholesky factor of `Λ_i`, `Λ_i⁻¹` and `Λ̇_i` (leading `rank × rank`).
+    /// Cholesky factor of `Λ_i` and `Λ̇_i` (leading `rank × rank`).
     lam_chol: DMatrix<f64>,
-    lam_inv: DMatrix<f64>,
     lamdot: DMatrix<f64>,
     lamdot_valid: bool,
     tmp: DMatrix<f64>,
@@ -111,6 +115,8 @@ impl LevelDecoupling {
             at: DMatrix::zeros(n, m),
             selection: vec![0; m],
             is_selection: false,
+            jdot_zero: false,
+            unit_cols: vec![0; cap],
             wt: DMatrix::zeros(n, cap),
             g: DMatrix::zeros(cap, cap),
             perm: (0..cap).collect(),
@@ -122,7 +128,6 @@ impl LevelDecoupling {
             zdt: DMatrix::zeros(n, cap),
             xt: DMatrix::zeros(n, cap),
             lam_chol: DMatrix::zeros(cap, cap),
-            lam_inv: DMatrix::zeros(cap, cap),
             lamdot: DMatrix::zeros(cap, cap),
             lamdot_valid: false,
             tmp: DMatrix::zeros(n, cap),
@@ -400,6 +405,16 @@ fn find_selection(jt: &DMatrix<f64>, sel: &mut [usize]) -> bool {
         }
     }
     true
+}
+
+/// `dst[r, c] = src[cols[c], r]`, i.e. `srcᵀ J_pᵀ` for unit rows `J_p = [e_cols[c]]ᵀ`: the
+/// product as an exact gather.
+fn gather_unit(src: MatRef<'_>, cols: &[usize], mut dst: MatMut<'_>) {
+    for (c, &col) in cols.iter().enumerate() {
+        for r in 0..dst.nrows() {
+            *dst.at_mut(r, c) = src.at(col, r);
+        }
+    }
 }
 
 /// `dst (n × m) = srcᵀ` for an `m × n` source.
@@ -792,6 +807,10 @@ fn level_basis(
         transpose_into(&lvl.j, &mut lvl.jt);
         transpose_into(&lvl.jdot, &mut lvl.jdt);
         lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);
+        lvl.jdot_zero = lvl.is_selection && lvl.jdot.iter().all(|&x| x == 0.0);
+    } else {
+        lvl.is_selection = false;
+        lvl.jdot_zero = true;
     }
     if lvl.want_phi || kind == BasisKind::Projected {
         // Aᵀ = M⁻¹ Jᵀ
@@ -840,15 +859,19 @@ fn level_basis(
             let kp = prev.k;
             if kp > 0 {
                 let p = MatMut::from(&mut *s1).block(0, 0, kp, m);
-                gemm(
-                    1.0,
-                    prev.zt_ref(),
-                    Op::T,
-                    MatRef::from(&lvl.jt),
-                    Op::N,
-                    0.0,
-                    p,
-                )?;
+                if lvl.is_selection {
+                    gather_unit(prev.zt_ref(), &lvl.selection[..m], p);
+                } else {
+                    gemm(
+                        1.0,
+                        prev.zt_ref(),
+                        Op::T,
+                        MatRef::from(&lvl.jt),
+                        Op::N,
+                        0.0,
+                        p,
+                    )?;
+                }
                 gemm(
                     -1.0,
                     prev.xt_ref(),
@@ -898,8 +921,14 @@ fn level_basis(
         return Ok(());
     }
     // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ, and (M⁻¹ J_pᵀ) into Xᵀ's storage for now.
+    let unit_rows = kind == BasisKind::Remaining || lvl.is_selection;
+    let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
     for row in 0..k {
         let p = lvl.perm[row];
+        lvl.unit_cols[row] = match kind {
+            BasisKind::Remaining => p,
+            BasisKind::Projected => lvl.selection.get(p).copied().unwrap_or(0),
+        };
         let (zt, wt) = (lvl.zt.as_mut_slice(), lvl.wt.as_slice());
         zt[row * n..row * n + n].copy_from_slice(&wt[p * n..p * n + n]);
         let (jpt, jpdt, apt) = (
@@ -936,7 +965,7 @@ fn level_basis(
         0.0,
         MatMut::from(&mut lvl.tmp).left(k),
     )?;
-    if kind == BasisKind::Projected {
+    if !jpdot_zero {
         let t = lvl.tmp.as_mut_slice();
         for (ti, ji) in t[..k * n].iter_mut().zip(&lvl.jpdt.as_slice()[..k * n]) {
             *ti += ji;
@@ -954,10 +983,15 @@ fn level_basis(
     let kp = prev.k;
     if kp > 0 {
         let q = MatMut::from(&mut *s1).block(0, 0, kp, k);
-        gemm(1.0, prev.xt_ref(), Op::T, jpt, Op::N, 0.0, q)?;
         let mut r = MatMut::from(&mut *s2).block(0, 0, kp, k);
-        gemm(1.0, prev.zdt_ref(), Op::T, jpt, Op::N, 0.0, r.reborrow())?;
-        if kind == BasisKind::Projected {
+        if unit_rows {
+            gather_unit(prev.xt_ref(), &lvl.unit_cols[..k], q);
+            gather_unit(prev.zdt_ref(), &lvl.unit_cols[..k], r.reborrow());
+        } else {
+            gemm(1.0, prev.xt_ref(), Op::T, jpt, Op::N, 0.0, q)?;
+            gemm(1.0, prev.zdt_ref(), Op::T, jpt, Op::N, 0.0, r.reborrow())?;
+        }
+        if !jpdot_zero {
             gemm(1.0, prev.zt_ref(), Op::T, jpdt, Op::N, 1.0, r.reborrow())?;
         }
         let q = MatRef::from(&*s1).block(0, 0, kp, k);
@@ -967,18 +1001,12 @@ fn level_basis(
         let r = MatRef::from(&*s2).block(0, 0, kp, k);
         gemm(-1.0, prev.xt_ref(), Op::N, r, Op::N, 1.0, zdt)?;
     }
-    // Λ⁻¹ and Xᵀ = Zᵀ Λ⁻¹.
-    strided::cholesky_inverse(
+    // Xᵀ = Zᵀ Λ⁻¹ = Zᵀ L⁻ᵀ L⁻¹ (triangular solves, no inverse).
+    MatMut::from(&mut lvl.xt)
+        .left(k)
+        .copy_from(MatRef::from(&lvl.zt).left(k))?;
+    strided::cholesky_solve_right_in_place(
         MatRef::from(&lvl.lam_chol).block(0, 0, k, k),
-        MatMut::from(&mut lvl.lam_inv).block(0, 0, k, k),
-    )?;
-    gemm(
-        1.0,
-        MatRef::from(&lvl.zt).left(k),
-        Op::N,
-        MatRef::from(&lvl.lam_inv).block(0, 0, k, k),
-        Op::N,
-        0.0,
         MatMut::from(&mut lvl.xt).left(k),
     )?;
     if k < remaining {
@@ -988,8 +1016,12 @@ fn level_basis(
             MatRef::from(&lvl.zt).left(k),
             MatRef::from(&lvl.zdt).left(k),
         );
-        gemm(1.0, zdt, Op::T, jpt, Op::N, 0.0, ld.reborrow())?;
-        if kind == BasisKind::Projected {
+        if unit_rows {
+            gather_unit(zdt, &lvl.unit_cols[..k], ld.reborrow());
+        } else {
+            gemm(1.0, zdt, Op::T, jpt, Op::N, 0.0, ld.reborrow())?;
+        }
+        if !jpdot_zero {
             gemm(1.0, zt, Op::T, jpdt, Op::N, 1.0, ld.reborrow())?;
         }
         symmetrize(ld);

@@ -373,6 +373,23 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y ← y + α₀ x₀ + α₁ x₁` over equally long slices (one pass over `y` for two updates).
+#[inline]
+pub fn axpy2(a0: f64, x0: &[f64], a1: f64, x1: &[f64], y: &mut [f64]) {
+    let n = x0.len().min(x1.len()).min(y.len());
+    let (x0c, x0r) = x0[..n].as_chunks::<4>();
+    let (x1c, x1r) = x1[..n].as_chunks::<4>();
+    let (yc, yr) = y[..n].as_chunks_mut::<4>();
+    for ((u, v), b) in x0c.iter().zip(x1c).zip(yc) {
+        for t in 0..4 {
+            b[t] += a0 * u[t] + a1 * v[t];
+        }
+    }
+    for ((u, v), b) in x0r.iter().zip(x1r).zip(yr) {
+        *b += a0 * u + a1 * v;
+    }
+}
+
 /// `c ← α op(a) op(b) + β c` on strided blocks (the fast counterpart of
 /// [`blas::gemm`](crate::blas::gemm)). With `β = 0`, `c` is not read.
 ///
@@ -765,6 +782,72 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
     Ok(())
 }
 
+/// Solves `X (L Lᵀ) = B` in place for a lower Cholesky factor `L` (`n × n`) and `B`
+/// (`p × n`): `B ← B L⁻ᵀ L⁻¹`, two column sweeps of axpys on the contiguous columns of
+/// `B` (`p n²` multiply-adds; no inverse formed).
+pub fn cholesky_solve_right_in_place(l: MatRef<'_>, b: MatMut<'_>) -> Result<()> {
+    let n = l.nrows;
+    ensure(
+        l.ncols == n && b.ncols == n,
+        "strided right cholesky solve: shapes",
+    )?;
+    let (rows, ld) = (b.nrows, b.ld);
+    if n == 1 {
+        let inv = 1.0 / (l.data[0] * l.data[0]);
+        for x in &mut b.data[..rows] {
+            *x *= inv;
+        }
+        return Ok(());
+    }
+    // Y Lᵀ = B: Y_j = (B_j − Σ_{p<j} L_jp Y_p) / L_jj.
+    for j in 0..n {
+        let (head, tail) = b.data.split_at_mut(j * ld);
+        let yj = &mut tail[..rows];
+        let mut p = 0;
+        while p + 2 <= j {
+            let (c0, c1) = (
+                &head[p * ld..p * ld + rows],
+                &head[(p + 1) * ld..(p + 1) * ld + rows],
+            );
+            axpy2(-l.at(j, p), c0, -l.at(j, p + 1), c1, yj);
+            p += 2;
+        }
+        if p < j {
+            axpy(-l.at(j, p), &head[p * ld..p * ld + rows], yj);
+        }
+        let inv = 1.0 / l.at(j, j);
+        for x in yj.iter_mut() {
+            *x *= inv;
+        }
+    }
+    // X L = Y: X_j = (Y_j − Σ_{p>j} L_pj X_p) / L_jj, last column first.
+    for j in (0..n).rev() {
+        let (head, tail) = b.data.split_at_mut((j + 1) * ld);
+        let xj = &mut head[j * ld..j * ld + rows];
+        let mut p = j + 1;
+        while p + 2 <= n {
+            let (o0, o1) = ((p - j - 1) * ld, (p - j) * ld);
+            axpy2(
+                -l.at(p, j),
+                &tail[o0..o0 + rows],
+                -l.at(p + 1, j),
+                &tail[o1..o1 + rows],
+                xj,
+            );
+            p += 2;
+        }
+        if p < n {
+            let o = (p - j - 1) * ld;
+            axpy(-l.at(p, j), &tail[o..o + rows], xj);
+        }
+        let inv = 1.0 / l.at(j, j);
+        for x in xj.iter_mut() {
+            *x *= inv;
+        }
+    }
+    Ok(())
+}
+
 /// `A⁻¹` from the lower Cholesky factor `L` of `A` (`out` is `n × n`, exactly
 /// symmetric): `L⁻¹` by column-oriented forward substitution into `out`, then
 /// `A⁻¹ = L⁻ᵀ L⁻¹` as dots of the contiguous columns of `L⁻¹`, in place.
@@ -824,6 +907,24 @@ mod tests {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
             ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         })
+    }
+
+    #[test]
+    fn right_cholesky_solve_matches_the_inverse() {
+        for n in [1, 2, 5, 12] {
+            let r = rnd(n, n, 4);
+            let a = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
+            let mut l = a.clone();
+            cholesky_in_place(MatMut::from(&mut l), 0.0).unwrap();
+            let b = rnd(7, n, 5);
+            let mut x = DMatrix::zeros(9, n);
+            x.view_mut((1, 0), (7, n)).copy_from(&b);
+            let blk = MatMut::from(&mut x).block(1, 0, 7, n);
+            cholesky_solve_right_in_place(MatRef::from(&l), blk).unwrap();
+            let want = &b * a.clone().try_inverse().unwrap();
+            assert!((x.view((1, 0), (7, n)) - &want).norm() < 1e-12 * want.norm());
+            assert_eq!(x.row(0).norm(), 0.0);
+        }
     }
 
     #[test]
