@@ -822,7 +822,8 @@ pub fn cholesky_solve_right_in_place(l: MatRef<'_>, b: MatMut<'_>) -> Result<()>
     }
     // X L = Y: X_j = (Y_j − Σ_{p>j} L_pj X_p) / L_jj, last column first.
     for j in (0..n).rev() {
-        let (head, tail) = b.data.split_at_mut((j + 1) * ld);
+        // (The last column of a block may end before (j + 1)·ld.)
+        let (head, tail) = b.data.split_at_mut(((j + 1) * ld).min(b.data.len()));
         let xj = &mut head[j * ld..j * ld + rows];
         let mut p = j + 1;
         while p + 2 <= n {
