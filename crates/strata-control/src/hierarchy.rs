@@ -805,9 +805,12 @@ fn level_basis(
     lvl.lamdot_valid = false;
     if m > 0 {
         transpose_into(&lvl.j, &mut lvl.jt);
-        transpose_into(&lvl.jdot, &mut lvl.jdt);
         lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);
-        lvl.jdot_zero = lvl.is_selection && lvl.jdot.iter().all(|&x| x == 0.0);
+        lvl.jdot_zero = lvl.is_selection && lvl.jdot.as_slice().iter().all(|&x| x == 0.0);
+        // With J̇ = 0 every use of J̇ᵀ is skipped, so it need not be transposed.
+        if !lvl.jdot_zero {
+            transpose_into(&lvl.jdot, &mut lvl.jdt);
+        }
     } else {
         lvl.is_selection = false;
         lvl.jdot_zero = true;
@@ -939,13 +942,14 @@ fn level_basis(
         match kind {
             BasisKind::Projected => {
                 jpt.copy_from_slice(&lvl.jt.as_slice()[p * n..p * n + n]);
-                jpdt.copy_from_slice(&lvl.jdt.as_slice()[p * n..p * n + n]);
+                if !jpdot_zero {
+                    jpdt.copy_from_slice(&lvl.jdt.as_slice()[p * n..p * n + n]);
+                }
                 apt.copy_from_slice(&lvl.at.as_slice()[p * n..p * n + n]);
             }
             BasisKind::Remaining => {
                 jpt.fill(0.0);
                 jpt[p] = 1.0;
-                jpdt.fill(0.0);
                 apt.copy_from_slice(ctx.minv.col(p));
             }
         }
