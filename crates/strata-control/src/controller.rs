@@ -882,7 +882,9 @@ impl Controller {
                     hl.jdot.rows_mut(b.vel, b.dim),
                 )?;
             }
-            if !lvl.x.iter().all(|v| v.is_finite()) || !hl.j.iter().all(|v| v.is_finite()) {
+            if !lvl.x.as_slice().iter().all(|v| v.is_finite())
+                || !hl.j.as_slice().iter().all(|v| v.is_finite())
+            {
                 return Err(ControlError::Numerical(format!(
                     "level {} task evaluation is not finite",
                     li + 1
@@ -1066,7 +1068,7 @@ impl Controller {
         // Uniform, workless scaling of τ_μ near algorithmic singularities (see
         // ControllerConfig::coupling_limit).
         {
-            let m_norm = data.mass_matrix.norm();
+            let m_norm = strided::dot(data.mass_matrix.as_slice(), data.mass_matrix.as_slice()).sqrt();
             let cq = self.hierarchy.coriolis_velocity().norm();
             let bound = self.coupling_limit * (cq + 1e-6 * m_norm);
             let t = self.hierarchy.tau_mu().norm();
@@ -1162,7 +1164,7 @@ impl Controller {
             )?;
             self.tau += &self.tau_res;
         }
-        if !self.tau.iter().all(|x| x.is_finite()) {
+        if !self.tau.as_slice().iter().all(|x| x.is_finite()) {
             return Err(ControlError::Numerical("torque is not finite".into()));
         }
         Ok(&self.tau)

@@ -276,7 +276,7 @@ impl Stack {
 
     fn clear(&mut self) {
         self.k = 0;
-        self.lamdot.fill(0.0);
+        self.lamdot.as_mut_slice().fill(0.0);
     }
 
     fn push(&mut self, lvl: &LevelDecoupling) {
@@ -713,7 +713,7 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.cq),
         )?;
-        self.tmp_n.copy_from(&self.cq);
+        self.tmp_n.as_mut_slice().copy_from_slice(self.cq.as_slice());
         for i in 0..nl {
             strided::axpy(
                 1.0,
@@ -727,7 +727,7 @@ impl Hierarchy {
                 &self.a_all.as_slice()[i * n..i * n + n],
                 &self.b_all.as_slice()[i * n..i * n + n],
             );
-            for (((ti, si), ai), bi) in t.iter_mut().zip(self.tmp_n.iter()).zip(a).zip(b) {
+            for (((ti, si), ai), bi) in t.iter_mut().zip(self.tmp_n.as_slice()).zip(a).zip(b) {
                 *ti = si - ai - bi;
             }
         }
