@@ -1068,7 +1068,8 @@ impl Controller {
         // Uniform, workless scaling of τ_μ near algorithmic singularities (see
         // ControllerConfig::coupling_limit).
         {
-            let m_norm = strided::dot(data.mass_matrix.as_slice(), data.mass_matrix.as_slice()).sqrt();
+            let m_norm =
+                strided::dot(data.mass_matrix.as_slice(), data.mass_matrix.as_slice()).sqrt();
             let cq = self.hierarchy.coriolis_velocity().norm();
             let bound = self.coupling_limit * (cq + 1e-6 * m_norm);
             let t = self.hierarchy.tau_mu().norm();

@@ -713,7 +713,9 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.cq),
         )?;
-        self.tmp_n.as_mut_slice().copy_from_slice(self.cq.as_slice());
+        self.tmp_n
+            .as_mut_slice()
+            .copy_from_slice(self.cq.as_slice());
         for i in 0..nl {
             strided::axpy(
                 1.0,

@@ -207,7 +207,7 @@ impl ModalDamping {
         r
     }
 
-    /// The design of [`ModalDamping::design`] kept as its factor, `D = Sᵀ S`, without
+    /// The design of [`ModalDamping::design`] kept as its factor, `D = T Tᵀ`, without
     /// forming the `m × m` product: a controller only needs `D y`
     /// ([`ModalDamping::apply`]), at `2m²` per product instead of `m³/2` for `D`.
     ///
@@ -229,11 +229,11 @@ impl ModalDamping {
             y.len() == m && out.len() == m,
             "modal damping: y and out must have length m",
         )?;
-        let st = MatRef::new(&self.t, m, m, m)?;
+        let t = MatRef::new(&self.t, m, m, m)?;
         strided::gemm(
             1.0,
-            st,
-            crate::Op::N,
+            t,
+            crate::Op::T,
             MatRef::from(y),
             crate::Op::N,
             0.0,
@@ -241,8 +241,8 @@ impl ModalDamping {
         )?;
         strided::gemm(
             1.0,
-            st,
-            crate::Op::T,
+            t,
+            crate::Op::N,
             MatRef::from(&self.sy[..]),
             crate::Op::N,
             0.0,
@@ -253,8 +253,7 @@ impl ModalDamping {
     /// Writes the last design's `D` (`m × m`, exactly symmetric) into `d`.
     pub fn write_matrix(&self, d: MatMut<'_>) -> Result<()> {
         let m = self.m;
-        let st = MatRef::new(&self.t, m, m, m)?;
-        strided::gemm_tn_symmetric(1.0, st, st, d)
+        strided::syrk_lower(1.0, MatRef::new(&self.t, m, m, m)?, 0.0, d)
     }
 
     fn design_inner(&mut self, phi: MatRef<'_>, zeta: f64) -> Result<()> {
@@ -365,8 +364,7 @@ impl ModalDamping {
             return Err(LinalgError::NotPositiveSemidefinite { index: 0 });
         }
         let rs = self.r.as_slice();
-        // T = R U diag(sqrt(2ζ / sqrt(s))), D = T Tᵀ = Sᵀ S with S = Tᵀ (row j of S is
-        // column j of T), so D is a symmetric product of contiguous columns.
+        // T = R U diag(sqrt(2ζ / sqrt(s))), D = T Tᵀ (columns of T contiguous).
         for j in 0..m {
             let s = self.lam[j];
             if s < -crate::eigen::PSD_REL_TOL * smax {
@@ -381,7 +379,7 @@ impl ModalDamping {
                     // (R u_j)_i = Σ_{l ≤ i} R_il u_lj
                     (0..=i).map(|l| rs[i + l * m] * uj[l]).sum::<f64>()
                 };
-                self.t[j + i * m] = tij * g;
+                self.t[i + j * m] = tij * g;
             }
         }
         Ok(())
