@@ -70,6 +70,12 @@ pub struct LevelDecoupling {
     is_selection: bool,
     /// `J̇ = 0` this step (joint selections): the `J̇` products are skipped.
     jdot_zero: bool,
+    /// `J` and `J̇` of the previous step and whether `jt`, `jdt`, the selection and
+    /// `jdot_zero` were derived from them: constant Jacobians (joint tasks) are then
+    /// not transposed and classified again.
+    j_prev: DMatrix<f64>,
+    jdot_prev: DMatrix<f64>,
+    derived_valid: bool,
     /// For unit kept rows (joint selections and remaining-space bases): the column of
     /// each kept row's unit entry, so products with `J_pᵀ` are gathers.
     unit_cols: Vec<usize>,
@@ -116,6 +122,9 @@ impl LevelDecoupling {
             selection: vec![0; m],
             is_selection: false,
             jdot_zero: false,
+            j_prev: DMatrix::zeros(m, n),
+            jdot_prev: DMatrix::zeros(m, n),
+            derived_valid: false,
             unit_cols: vec![0; cap],
             wt: DMatrix::zeros(n, cap),
             g: DMatrix::zeros(cap, cap),
@@ -805,7 +814,10 @@ fn level_basis(
     let m = lvl.m;
     lvl.basis = kind;
     lvl.lamdot_valid = false;
-    if m > 0 {
+    let unchanged = lvl.derived_valid
+        && lvl.j.as_slice() == lvl.j_prev.as_slice()
+        && lvl.jdot.as_slice() == lvl.jdot_prev.as_slice();
+    if m > 0 && !unchanged {
         transpose_into(&lvl.j, &mut lvl.jt);
         lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);
         lvl.jdot_zero = lvl.is_selection && lvl.jdot.as_slice().iter().all(|&x| x == 0.0);
@@ -813,7 +825,12 @@ fn level_basis(
         if !lvl.jdot_zero {
             transpose_into(&lvl.jdot, &mut lvl.jdt);
         }
-    } else {
+        lvl.j_prev.as_mut_slice().copy_from_slice(lvl.j.as_slice());
+        lvl.jdot_prev
+            .as_mut_slice()
+            .copy_from_slice(lvl.jdot.as_slice());
+        lvl.derived_valid = true;
+    } else if m == 0 {
         lvl.is_selection = false;
         lvl.jdot_zero = true;
     }
