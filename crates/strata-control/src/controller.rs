@@ -687,6 +687,19 @@ impl Controller {
         &self.hierarchy
     }
 
+    /// Also forms every level's `Ż_i` from the next evaluation on (a diagnostic for
+    /// [`LevelDecoupling::z_dot`](crate::LevelDecoupling::z_dot); see
+    /// [`Hierarchy::set_z_dot`]). The torques do not depend on it.
+    pub fn set_z_dot_diagnostics(&mut self, on: bool) {
+        self.hierarchy.set_z_dot(on);
+    }
+
+    /// How the step computes the coupling velocities of `τ_μ` (see
+    /// [`CouplingMethod`](crate::hierarchy::CouplingMethod); the default picks by size).
+    pub fn set_coupling_method(&mut self, method: crate::hierarchy::CouplingMethod) {
+        self.hierarchy.set_coupling_method(method);
+    }
+
     /// Global tank energy (0 without one).
     pub fn global_tank(&self) -> f64 {
         self.global_energy

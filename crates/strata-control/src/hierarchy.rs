@@ -27,11 +27,26 @@
 //! `O(m n² + m n Σ_j k_j)` instead of `O(n³)`.
 //!
 //! # Derivatives
-//! `τ_μ = J̄ᵀ μ_off v` with `μ = Z (C Zᵀ + M Żᵀ)`. `Ż_i = J̇_p N_i + J_p Ṅ_i` with the
-//! pivot selection held, `Ṅ_1 = −M⁻¹ Ṁ M⁻¹` and
-//! `Ṅ_{i+1} = Ṅ_i − (Ż_iᵀ X_i + X_iᵀ Ż_i − X_iᵀ Λ̇_i X_i)`,
-//! `Λ̇_i = Ż_i J_pᵀ + Z_i J̇_pᵀ`. All analytic, exact to rounding; `Ṁ = C + Cᵀ` and `J̇_i`
-//! come from the dynamics.
+//! `τ_μ = J̄ᵀ μ_off v` with `μ = Z (C Zᵀ + M Żᵀ)` needs `Ż` only through the coupling
+//! velocities `u_i = Ż_iᵀ v_i` (block row `i` of `μ_off v` is
+//! `Z_i [C (q̇ − q̇_i) + M (u − u_i)]`, `q̇_i = Z_iᵀ v_i`, `u = Σ u_i`). Two exact ways
+//! (pivot selections held), chosen by [`CouplingMethod`]:
+//!
+//! - **Per level:** `Ż_i = J̇_p N_i + J_p Ṅ_i`, `Ṅ_1 = −M⁻¹ Ṁ M⁻¹`,
+//!   `Ṅ_{i+1} = Ṅ_i − (Ż_iᵀ X_i + X_iᵀ Ż_i − X_iᵀ Λ̇_i X_i)`, `Λ̇_i = Ż_i J_pᵀ + Z_i J̇_pᵀ`.
+//! - **Batched, without any `Ż_i`:** stack the kept rows of all levels, `B = J_p`. Then
+//!   `B M⁻¹ Bᵀ = U Λ Uᵀ` (block LDL: `U` block unit lower triangular with
+//!   `U_ij = B_i X_jᵀ`, `Λ` block diagonal) and `Z = U⁻¹ A`, `A = B M⁻¹`. Differentiating,
+//!   `Ż = U⁻¹ Ȧ − S Z` with `S = U⁻¹ U̇` strictly block lower; from
+//!   `Ψ = U⁻¹ (d/dt B M⁻¹ Bᵀ) U⁻ᵀ = S Λ + Λ̇ + Λ Sᵀ` its blocks are
+//!   `S_ij = Ψ_ij Λ_j⁻¹`, and `Ψ = Ĵ_d Zᵀ + Z Ĵ_dᵀ − Z Ṁ Zᵀ` with `Ĵ_d = U⁻¹ Ḃ`. So
+//!   `u_i = M⁻¹ (Ḃᵀ w − Ṁ M⁻¹ Bᵀ w) − Σ_{j<i} X_jᵀ [Z_j (Ĵ_d,iᵀ v_i − Ṁ q̇_i) + Ĵ_d,j q̇_i]`
+//!   with `w = U⁻ᵀ (0, …, v_i, …, 0)`: about a dozen products of `n × L` matrices for
+//!   all `L` levels together, instead of several `n × n × k_i` products per level.
+//!
+//! All analytic, exact to rounding (the random-hierarchy test checks both against each
+//! other and the torque against eq. (5) with finite-difference `Ż`); `Ṁ = C + Cᵀ` and
+//! `J̇_i` come from the dynamics.
 //!
 //! # Storage
 //! Row-stacked matrices (`J`, `Z`, `Ż`, `X`, …) are stored transposed (`n × k`,
@@ -42,6 +57,20 @@ use crate::error::Result;
 use nalgebra::{DMatrix, DVector};
 use strata_linalg::strided::{self, gemm, MatMut, MatRef};
 use strata_linalg::Op;
+
+/// How a step gets the coupling velocities `u_i = Ż_iᵀ v_i` of `τ_μ`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum CouplingMethod {
+    /// [`CouplingMethod::Batched`] when the levels have two or more directions each on
+    /// average (`n ≥ 2 (r + 1)`), else [`CouplingMethod::PerLevel`]: many rank-one levels
+    /// make the per-level products matrix–vector sized, where call overhead decides.
+    #[default]
+    Auto,
+    /// All levels at once from the block-LDL factor, without any `Ż_i` (module doc).
+    Batched,
+    /// Every level's `Ż_i` by the recursion of the module doc, then `Ż_iᵀ v_i`.
+    PerLevel,
+}
 
 /// How a level chose its basis this step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,7 +97,7 @@ pub struct LevelDecoupling {
     /// (then `M⁻¹ Jᵀ` and `J M⁻¹ Jᵀ` are gathers from `M⁻¹`).
     selection: Vec<usize>,
     is_selection: bool,
-    /// `J̇ = 0` this step (joint selections): the `J̇` products are skipped.
+    /// `J̇ = 0` this step (constant Jacobians, e.g. joint tasks): the `J̇` products are skipped.
     jdot_zero: bool,
     /// `J` and `J̇` of the previous step and whether `jt`, `jdt`, the selection and
     /// `jdot_zero` were derived from them: constant Jacobians (joint tasks) are then
@@ -93,6 +122,16 @@ pub struct LevelDecoupling {
     pub(crate) zt: DMatrix<f64>,
     zdt: DMatrix<f64>,
     pub(crate) xt: DMatrix<f64>,
+    /// `Uᵀ` column block `X_{<i} J_pᵀ` (`K_{<i} × rank`) of the block-LDL factor
+    /// `J_p M⁻¹ J_pᵀ = U Λ Uᵀ` of all kept rows (see the module doc), and `Ĵ_dᵀ`, the
+    /// level's rows of `U⁻¹ J̇_p` transposed (`n × rank`; valid if `jd_nonzero`).
+    uq: DMatrix<f64>,
+    jdhat: DMatrix<f64>,
+    jd_nonzero: bool,
+    /// `J̇_p = 0` (not stored) this step.
+    jpd_zero: bool,
+    /// `u_i = Ż_iᵀ v_i` of the last step.
+    u: DVector<f64>,
     /// Cholesky factor of `Λ_i` and `Λ̇_i` (leading `rank × rank`).
     lam_chol: DMatrix<f64>,
     lamdot: DMatrix<f64>,
@@ -136,6 +175,11 @@ impl LevelDecoupling {
             zt: DMatrix::zeros(n, cap),
             zdt: DMatrix::zeros(n, cap),
             xt: DMatrix::zeros(n, cap),
+            uq: DMatrix::zeros(n, cap),
+            jdhat: DMatrix::zeros(n, cap),
+            jd_nonzero: false,
+            jpd_zero: true,
+            u: DVector::zeros(n),
             lam_chol: DMatrix::zeros(cap, cap),
             lamdot: DMatrix::zeros(cap, cap),
             lamdot_valid: false,
@@ -163,9 +207,17 @@ impl LevelDecoupling {
         self.zt.columns(0, self.rank)
     }
 
-    /// `Ż_i` (rank × n; allocates — for tests and reports).
+    /// `Ż_i` (rank × n; allocates — for tests and reports). Formed while
+    /// [`Hierarchy::set_z_dot`] is on, or when the step uses
+    /// [`CouplingMethod::PerLevel`]; zeros otherwise (the batched step needs only
+    /// `Ż_iᵀ v_i`).
     pub fn z_dot(&self) -> DMatrix<f64> {
         self.zdt.columns(0, self.rank).transpose()
+    }
+
+    /// `u_i = Ż_iᵀ v_i` (n), the level's coupling velocity of the last step.
+    pub fn coupling_velocity(&self) -> nalgebra::DVectorView<'_, f64> {
+        self.u.rows(0, self.u.len())
     }
 
     /// Hierarchy-consistent velocity `v_i` (rank entries).
@@ -233,6 +285,17 @@ pub struct Hierarchy {
     pub(crate) residual: LevelDecoupling,
     pub(crate) residual_active: bool,
     stack: Stack,
+    /// Whether the per-level `Ż_i` (and `Λ̇_i`) are formed: a diagnostic (the control step
+    /// gets `Ż_iᵀ v_i` without them).
+    want_zdot: bool,
+    coupling: CouplingMethod,
+    /// Whether this step forms the per-level `Ż_i` (per-level coupling or diagnostics).
+    form_zdot: bool,
+    /// `W = U⁻ᵀ V` and the `K × L` / `n × L` products of the coupling velocities.
+    w_blk: DMatrix<f64>,
+    g_blk: DMatrix<f64>,
+    p1: DMatrix<f64>,
+    p2: DMatrix<f64>,
     /// Small products with the higher levels' bases (`k_j × k`), two of them.
     s1: DMatrix<f64>,
     s2: DMatrix<f64>,
@@ -267,7 +330,17 @@ struct Stack {
     zt: DMatrix<f64>,
     zdt: DMatrix<f64>,
     xt: DMatrix<f64>,
-    /// Block-diagonal `Λ̇` of the stacked levels (`K × K`).
+    /// Kept rows `J_pᵀ`, `J̇_pᵀ` (zero columns where `J̇ = 0`) and `Ĵ_dᵀ` of the stacked
+    /// levels.
+    jpt: DMatrix<f64>,
+    jpdt: DMatrix<f64>,
+    jdhat: DMatrix<f64>,
+    /// Whether any stacked level has `J̇_p ≠ 0` / `Ĵ_d ≠ 0`.
+    jpd_any: bool,
+    jd_any: bool,
+    /// Column offset and rank of every stacked level (`Uᵀ` blocks in the levels).
+    offsets: Vec<(usize, usize)>,
+    /// Block-diagonal `Λ̇` of the stacked levels (`K × K`; with `Ż` diagnostics only).
     lamdot: DMatrix<f64>,
     k: usize,
 }
@@ -278,25 +351,44 @@ impl Stack {
             zt: DMatrix::zeros(n, n),
             zdt: DMatrix::zeros(n, n),
             xt: DMatrix::zeros(n, n),
+            jpt: DMatrix::zeros(n, n),
+            jpdt: DMatrix::zeros(n, n),
+            jdhat: DMatrix::zeros(n, n),
+            jpd_any: false,
+            jd_any: false,
+            offsets: Vec::with_capacity(n + 1),
             lamdot: DMatrix::zeros(n, n),
             k: 0,
         }
     }
 
-    fn clear(&mut self) {
+    fn clear(&mut self, want_zdot: bool) {
         self.k = 0;
-        self.lamdot.as_mut_slice().fill(0.0);
+        self.jpd_any = false;
+        self.jd_any = false;
+        self.offsets.clear();
+        if want_zdot {
+            self.lamdot.as_mut_slice().fill(0.0);
+        }
     }
 
-    fn push(&mut self, lvl: &LevelDecoupling) {
+    /// Appends a level (`jpd_zero`: its `J̇_p` is zero and not stored; `batched`: keep
+    /// what the batched coupling velocities need).
+    fn push(&mut self, lvl: &LevelDecoupling, jpd_zero: bool, want_zdot: bool, batched: bool) {
         let (n, k, o) = (self.zt.nrows(), lvl.rank, self.k);
+        self.offsets.push((o, k));
         if k == 0 {
             return;
         }
         let cols = o * n..(o + k) * n;
         self.zt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.zt.as_slice()[..k * n]);
-        self.zdt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.zdt.as_slice()[..k * n]);
-        self.xt.as_mut_slice()[cols].copy_from_slice(&lvl.xt.as_slice()[..k * n]);
+        self.xt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.xt.as_slice()[..k * n]);
+        if batched {
+            self.push_batched(lvl, jpd_zero, cols.clone());
+        }
+        if want_zdot {
+            self.zdt.as_mut_slice()[cols].copy_from_slice(&lvl.zdt.as_slice()[..k * n]);
+        }
         if lvl.lamdot_valid {
             let ld = lvl.lamdot.nrows();
             for c in 0..k {
@@ -306,6 +398,29 @@ impl Stack {
             }
         }
         self.k += k;
+    }
+
+    fn push_batched(
+        &mut self,
+        lvl: &LevelDecoupling,
+        jpd_zero: bool,
+        cols: std::ops::Range<usize>,
+    ) {
+        let k = lvl.rank;
+        let n = self.zt.nrows();
+        self.jpt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.jpt.as_slice()[..k * n]);
+        if jpd_zero {
+            self.jpdt.as_mut_slice()[cols.clone()].fill(0.0);
+        } else {
+            self.jpdt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.jpdt.as_slice()[..k * n]);
+            self.jpd_any = true;
+        }
+        if lvl.jd_nonzero {
+            self.jdhat.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.jdhat.as_slice()[..k * n]);
+            self.jd_any = true;
+        } else {
+            self.jdhat.as_mut_slice()[cols.clone()].fill(0.0);
+        }
     }
 
     fn zt_ref(&self) -> MatRef<'_> {
@@ -318,6 +433,10 @@ impl Stack {
 
     fn xt_ref(&self) -> MatRef<'_> {
         MatRef::from(&self.xt).left(self.k)
+    }
+
+    fn jdhat_ref(&self) -> MatRef<'_> {
+        MatRef::from(&self.jdhat).left(self.k)
     }
 
     fn lamdot_ref(&self) -> MatRef<'_> {
@@ -450,6 +569,13 @@ impl Hierarchy {
             residual: LevelDecoupling::new(0, n),
             residual_active: false,
             stack: Stack::new(n),
+            want_zdot: false,
+            coupling: CouplingMethod::Auto,
+            form_zdot: false,
+            w_blk: DMatrix::zeros(n, level_dims.len() + 1),
+            g_blk: DMatrix::zeros(n, level_dims.len() + 1),
+            p1: DMatrix::zeros(n, level_dims.len() + 1),
+            p2: DMatrix::zeros(n, level_dims.len() + 1),
             s1: DMatrix::zeros(n, cap),
             s2: DMatrix::zeros(n, cap),
             tmp_n: DVector::zeros(n),
@@ -573,15 +699,23 @@ impl Hierarchy {
         qd: &DVector<f64>,
     ) -> Result<()> {
         let n = self.n;
+        let per_level = match self.coupling {
+            CouplingMethod::Batched => false,
+            CouplingMethod::PerLevel => true,
+            CouplingMethod::Auto => n < 2 * (self.levels.len() + 1),
+        };
+        self.form_zdot = self.want_zdot || per_level;
         let ctx = Context {
             minv: MatRef::from(minv),
             mdot: MatRef::from(mdot),
+            want_zdot: self.form_zdot,
+            batched: !per_level,
             minv_scale: (0..n).map(|i| minv[(i, i)]).fold(0.0, f64::max),
             rank_tol: self.rank_tol,
         };
         let mut remaining = n;
         let r = self.levels.len();
-        self.stack.clear();
+        self.stack.clear(self.form_zdot);
         for (idx, lvl) in self.levels.iter_mut().enumerate() {
             let kind = if idx + 1 == r && lvl.m >= remaining {
                 BasisKind::Remaining
@@ -597,7 +731,8 @@ impl Hierarchy {
                 &mut self.s1,
                 &mut self.s2,
             )?;
-            self.stack.push(lvl);
+            self.stack
+                .push(lvl, lvl.jpd_zero, self.form_zdot, !per_level);
             remaining -= lvl.rank;
         }
         self.residual_active = remaining > 0;
@@ -615,9 +750,14 @@ impl Hierarchy {
             self.residual.rank = 0;
         }
         if self.residual_active {
-            self.stack.push(&self.residual);
+            self.stack.push(
+                &self.residual,
+                self.residual.jpd_zero,
+                self.form_zdot,
+                !per_level,
+            );
         }
-        self.velocities_and_coupling(m, c, qd)
+        self.velocities_and_coupling(m, c, qd, ctx.minv, ctx.mdot, per_level)
     }
 
     /// `v_i = Λ_i⁻¹ Z_i M q̇`, the shares `q̇_i = Z_iᵀ v_i`, `u_i = Ż_iᵀ v_i`, and
@@ -629,6 +769,9 @@ impl Hierarchy {
         m: &DMatrix<f64>,
         c: &DMatrix<f64>,
         qd: &DVector<f64>,
+        minv: MatRef<'_>,
+        mdot: MatRef<'_>,
+        per_level: bool,
     ) -> Result<()> {
         let n = self.n;
         let kk = self.stack.k;
@@ -685,15 +828,19 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.qd_all).left(nl),
         )?;
-        gemm(
-            1.0,
-            self.stack.zdt_ref(),
-            Op::N,
-            vb,
-            Op::N,
-            0.0,
-            MatMut::from(&mut self.u_all).left(nl),
-        )?;
+        if per_level {
+            gemm(
+                1.0,
+                self.stack.zdt_ref(),
+                Op::N,
+                vb,
+                Op::N,
+                0.0,
+                MatMut::from(&mut self.u_all).left(nl),
+            )?;
+        } else {
+            self.coupling_velocities(minv, mdot, kk, nl)?;
+        }
         // A = M U, B = C Q̇; column i of T = C q̇ + M Σ_j u_j − A_i − B_i.
         gemm(
             1.0,
@@ -764,6 +911,9 @@ impl Hierarchy {
             lvl.qd_share
                 .as_mut_slice()
                 .copy_from_slice(&self.qd_all.as_slice()[i * n..i * n + n]);
+            lvl.u
+                .as_mut_slice()
+                .copy_from_slice(&self.u_all.as_slice()[i * n..i * n + n]);
             let r = &self.r_full.as_slice()[off + i * ldr..off + i * ldr + k];
             self.y_all.as_mut_slice()[off..off + k].copy_from_slice(r);
             off += k;
@@ -791,10 +941,192 @@ impl Hierarchy {
     }
 }
 
+impl Hierarchy {
+    /// `U = Żᵀ V` (column i: `u_i = Ż_iᵀ v_i`) without forming any `Ż_i`, from the
+    /// block-LDL factor `J_p M⁻¹ J_pᵀ = U Λ Uᵀ` of all kept rows (see the module doc):
+    /// column i is `M⁻¹ (J̇_pᵀ w − Ṁ M⁻¹ J_pᵀ w) − Xᵀ g`, with `w = U⁻ᵀ V_i` and `g` the
+    /// blocks `j < i` of `Z (Ĵ_dᵀ v_i − Ṁ q̇_i) + Ĵ_d q̇_i` (`q̇_i = Z_iᵀ v_i`, already in
+    /// `qd_all`).
+    fn coupling_velocities(
+        &mut self,
+        minv: MatRef<'_>,
+        mdot: MatRef<'_>,
+        kk: usize,
+        nl: usize,
+    ) -> Result<()> {
+        if kk == 0 || nl == 0 {
+            return Ok(());
+        }
+        let nlev = self.levels.len();
+        // W = U⁻ᵀ V: Uᵀ is block upper triangular with unit diagonal blocks and column
+        // blocks Q_i above them; back substitution, last block first.
+        MatMut::from(&mut self.w_blk)
+            .block(0, 0, kk, nl)
+            .copy_from(MatRef::from(&self.v_blk).block(0, 0, kk, nl))?;
+        for (idx, &(off, k)) in self.stack.offsets.iter().enumerate().rev() {
+            if off == 0 || k == 0 {
+                continue;
+            }
+            let lvl = if idx < nlev {
+                &self.levels[idx]
+            } else {
+                &self.residual
+            };
+            // (W_i to scratch: it and the rows above it are blocks of one matrix.)
+            MatMut::from(&mut self.p2)
+                .block(0, 0, k, nl)
+                .copy_from(MatRef::from(&self.w_blk).block(off, 0, k, nl))?;
+            gemm(
+                -1.0,
+                MatRef::from(&lvl.uq).block(0, 0, off, k),
+                Op::N,
+                MatRef::from(&self.p2).block(0, 0, k, nl),
+                Op::N,
+                1.0,
+                MatMut::from(&mut self.w_blk).block(0, 0, off, nl),
+            )?;
+        }
+        let w = MatRef::from(&self.w_blk).block(0, 0, kk, nl);
+        let stack = &self.stack;
+        // Ȧᵀ W = M⁻¹ (J̇_pᵀ W − Ṁ M⁻¹ J_pᵀ W).
+        gemm(
+            1.0,
+            MatRef::from(&stack.jpt).left(kk),
+            Op::N,
+            w,
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.p1).left(nl),
+        )?;
+        gemm(
+            1.0,
+            minv,
+            Op::N,
+            MatRef::from(&self.p1).left(nl),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.p2).left(nl),
+        )?;
+        let beta = if stack.jpd_any {
+            gemm(
+                1.0,
+                MatRef::from(&stack.jpdt).left(kk),
+                Op::N,
+                w,
+                Op::N,
+                0.0,
+                MatMut::from(&mut self.p1).left(nl),
+            )?;
+            1.0
+        } else {
+            0.0
+        };
+        gemm(
+            -1.0,
+            mdot,
+            Op::N,
+            MatRef::from(&self.p2).left(nl),
+            Op::N,
+            beta,
+            MatMut::from(&mut self.p1).left(nl),
+        )?;
+        gemm(
+            1.0,
+            minv,
+            Op::N,
+            MatRef::from(&self.p1).left(nl),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.u_all).left(nl),
+        )?;
+        // S Z part: G = Z (Ĵ_dᵀ V − Ṁ Q̇) + Ĵ_d Q̇, blocks j < i of column i.
+        let qd_all = MatRef::from(&self.qd_all).left(nl);
+        gemm(
+            -1.0,
+            mdot,
+            Op::N,
+            qd_all,
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.p2).left(nl),
+        )?;
+        if stack.jd_any {
+            gemm(
+                1.0,
+                MatRef::from(&stack.jdhat).left(kk),
+                Op::N,
+                MatRef::from(&self.v_blk).block(0, 0, kk, nl),
+                Op::N,
+                1.0,
+                MatMut::from(&mut self.p2).left(nl),
+            )?;
+        }
+        gemm(
+            1.0,
+            stack.zt_ref(),
+            Op::T,
+            MatRef::from(&self.p2).left(nl),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.g_blk).block(0, 0, kk, nl),
+        )?;
+        if stack.jd_any {
+            gemm(
+                1.0,
+                stack.jdhat_ref(),
+                Op::T,
+                qd_all,
+                Op::N,
+                1.0,
+                MatMut::from(&mut self.g_blk).block(0, 0, kk, nl),
+            )?;
+        }
+        let ldg = self.g_blk.nrows();
+        for (i, &(off, _)) in stack.offsets.iter().enumerate().take(nl) {
+            self.g_blk.as_mut_slice()[i * ldg + off..i * ldg + kk].fill(0.0);
+        }
+        // U −= Zᵀ Λ⁻¹ G = Xᵀ G.
+        gemm(
+            -1.0,
+            stack.xt_ref(),
+            Op::N,
+            MatRef::from(&self.g_blk).block(0, 0, kk, nl),
+            Op::N,
+            1.0,
+            MatMut::from(&mut self.u_all).left(nl),
+        )
+        .map_err(Into::into)
+    }
+
+    /// Forms the per-level `Ż_i` (and `Λ̇_i`) on the next [`Hierarchy::compute`] calls, for
+    /// [`LevelDecoupling::z_dot`]: a diagnostic, since the control step gets the
+    /// `Ż_iᵀ v_i` it needs without them (about 15 % of a step on a 17-DOF robot).
+    pub fn set_z_dot(&mut self, on: bool) {
+        self.want_zdot = on;
+        if !on {
+            for lvl in self
+                .levels
+                .iter_mut()
+                .chain(std::iter::once(&mut self.residual))
+            {
+                lvl.zdt.as_mut_slice().fill(0.0);
+            }
+        }
+    }
+
+    /// Chooses how `Ż_iᵀ v_i` is computed (the torques agree to rounding).
+    pub fn set_coupling_method(&mut self, method: CouplingMethod) {
+        self.coupling = method;
+    }
+}
+
 /// Step-wide inputs of [`level_basis`].
 struct Context<'a> {
     minv: MatRef<'a>,
     mdot: MatRef<'a>,
+    want_zdot: bool,
+    /// Whether the batched coupling velocities need `Ĵ_d` and the stacked `J_p`, `J̇_p`.
+    batched: bool,
     minv_scale: f64,
     rank_tol: f64,
 }
@@ -820,7 +1152,7 @@ fn level_basis(
     if m > 0 && !unchanged {
         transpose_into(&lvl.j, &mut lvl.jt);
         lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);
-        lvl.jdot_zero = lvl.is_selection && lvl.jdot.as_slice().iter().all(|&x| x == 0.0);
+        lvl.jdot_zero = lvl.jdot.as_slice().iter().all(|&x| x == 0.0);
         // With J̇ = 0 every use of J̇ᵀ is skipped, so it need not be transposed.
         if !lvl.jdot_zero {
             transpose_into(&lvl.jdot, &mut lvl.jdt);
@@ -977,47 +1309,73 @@ fn level_basis(
         MatRef::from(&lvl.jpt).left(k),
         MatRef::from(&lvl.jpdt).left(k),
     );
-    // Żᵀ = M⁻¹ (J̇_pᵀ − Ṁ M⁻¹ J_pᵀ) − Σ_j [X_jᵀ (Z_j J̇_pᵀ + Ż_j J_pᵀ − Λ̇_j Q_j) + Ż_jᵀ Q_j],
-    // Q_j = X_j J_pᵀ.
-    gemm(
-        -1.0,
-        ctx.mdot,
-        Op::N,
-        MatRef::from(&lvl.xt).left(k),
-        Op::N,
-        0.0,
-        MatMut::from(&mut lvl.tmp).left(k),
-    )?;
-    if !jpdot_zero {
-        let t = lvl.tmp.as_mut_slice();
-        for (ti, ji) in t[..k * n].iter_mut().zip(&lvl.jpdt.as_slice()[..k * n]) {
-            *ti += ji;
-        }
-    }
-    gemm(
-        1.0,
-        ctx.minv,
-        Op::N,
-        MatRef::from(&lvl.tmp).left(k),
-        Op::N,
-        0.0,
-        MatMut::from(&mut lvl.zdt).left(k),
-    )?;
+    lvl.jpd_zero = jpdot_zero;
     let kp = prev.k;
+    let want_zdot = ctx.want_zdot;
+    if want_zdot {
+        // Diagnostic Ż (the control step does not need it, see `coupling_velocities`):
+        // Żᵀ = M⁻¹ (J̇_pᵀ − Ṁ M⁻¹ J_pᵀ) − Σ_j [X_jᵀ (Z_j J̇_pᵀ + Ż_j J_pᵀ − Λ̇_j Q_j) + Ż_jᵀ Q_j],
+        // Q_j = X_j J_pᵀ.
+        gemm(
+            -1.0,
+            ctx.mdot,
+            Op::N,
+            MatRef::from(&lvl.xt).left(k),
+            Op::N,
+            0.0,
+            MatMut::from(&mut lvl.tmp).left(k),
+        )?;
+        if !jpdot_zero {
+            let t = lvl.tmp.as_mut_slice();
+            for (ti, ji) in t[..k * n].iter_mut().zip(&lvl.jpdt.as_slice()[..k * n]) {
+                *ti += ji;
+            }
+        }
+        gemm(
+            1.0,
+            ctx.minv,
+            Op::N,
+            MatRef::from(&lvl.tmp).left(k),
+            Op::N,
+            0.0,
+            MatMut::from(&mut lvl.zdt).left(k),
+        )?;
+    }
     if kp > 0 {
-        let q = MatMut::from(&mut *s1).block(0, 0, kp, k);
-        let mut r = MatMut::from(&mut *s2).block(0, 0, kp, k);
+        // Q = X_{<i} J_pᵀ: the level's column block of Uᵀ.
+        let q = MatMut::from(&mut lvl.uq).block(0, 0, kp, k);
         if unit_rows {
             gather_unit(prev.xt_ref(), &lvl.unit_cols[..k], q);
-            gather_unit(prev.zdt_ref(), &lvl.unit_cols[..k], r.reborrow());
         } else {
             gemm(1.0, prev.xt_ref(), Op::T, jpt, Op::N, 0.0, q)?;
+        }
+    }
+    // Ĵ_dᵀ = J̇_pᵀ − Ĵ_d,<iᵀ Q (the level's rows of U⁻¹ J̇_p).
+    let from_above = kp > 0 && prev.jd_any;
+    lvl.jd_nonzero = ctx.batched && (!jpdot_zero || from_above);
+    if lvl.jd_nonzero {
+        let mut jd = MatMut::from(&mut lvl.jdhat).left(k);
+        if jpdot_zero {
+            jd.fill(0.0);
+        } else {
+            jd.copy_from(jpdt)?;
+        }
+        if from_above {
+            let q = MatRef::from(&lvl.uq).block(0, 0, kp, k);
+            gemm(-1.0, prev.jdhat_ref(), Op::N, q, Op::N, 1.0, jd)?;
+        }
+    }
+    if want_zdot && kp > 0 {
+        let q = MatRef::from(&lvl.uq).block(0, 0, kp, k);
+        let mut r = MatMut::from(&mut *s2).block(0, 0, kp, k);
+        if unit_rows {
+            gather_unit(prev.zdt_ref(), &lvl.unit_cols[..k], r.reborrow());
+        } else {
             gemm(1.0, prev.zdt_ref(), Op::T, jpt, Op::N, 0.0, r.reborrow())?;
         }
         if !jpdot_zero {
             gemm(1.0, prev.zt_ref(), Op::T, jpdt, Op::N, 1.0, r.reborrow())?;
         }
-        let q = MatRef::from(&*s1).block(0, 0, kp, k);
         gemm(-1.0, prev.lamdot_ref(), Op::N, q, Op::N, 1.0, r)?;
         let mut zdt = MatMut::from(&mut lvl.zdt).left(k);
         gemm(-1.0, prev.zdt_ref(), Op::N, q, Op::N, 1.0, zdt.reborrow())?;
@@ -1032,7 +1390,7 @@ fn level_basis(
         MatRef::from(&lvl.lam_chol).block(0, 0, k, k),
         MatMut::from(&mut lvl.xt).left(k),
     )?;
-    if k < remaining {
+    if want_zdot && k < remaining {
         // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, needed by the lower levels' Ż.
         let mut ld = MatMut::from(&mut lvl.lamdot).block(0, 0, k, k);
         let (zt, zdt) = (

@@ -18,5 +18,5 @@ pub use controller::{
     Stiffness, TankParams, TaskSpec, DEFAULT_COUPLING_LIMIT,
 };
 pub use error::{ControlError, Result};
-pub use hierarchy::{BasisKind, Hierarchy, LevelDecoupling};
+pub use hierarchy::{BasisKind, CouplingMethod, Hierarchy, LevelDecoupling};
 pub use task::{FrameOrientation, FramePosition, Geometry, JointCombination, Manipulability, Task};

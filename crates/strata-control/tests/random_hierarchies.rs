@@ -231,7 +231,7 @@ fn direct_bases(
 #[test]
 fn identities_and_eq5_on_random_hierarchies() {
     let mut rng = Rng(2024);
-    let mut worst = [0.0f64; 6];
+    let mut worst = [0.0f64; 8];
     let mut cases = 0;
     let mut with_excess = 0;
     let mut with_residual = 0;
@@ -250,6 +250,27 @@ fn identities_and_eq5_on_random_hierarchies() {
         let q = DVector::from_fn(n, |_, _| rng.f() * 1.5);
         let qd = DVector::from_fn(n, |_, _| rng.f());
         c.evaluate(&q, &qd).unwrap();
+        // The step's τ_μ comes from Ż_iᵀ v_i without forming Ż_i; the diagnostic Ż_i are
+        // formed by the recursion of the module doc, so both are checked against each
+        // other here (and τ against finite differences below).
+        let tau_fast = c.torque().clone();
+        c.set_z_dot_diagnostics(true);
+        c.evaluate(&q, &qd).unwrap();
+        assert_eq!(
+            &tau_fast,
+            c.torque(),
+            "case {case}: Ż diagnostics changed τ"
+        );
+        // Both ways of getting Ż_iᵀ v_i give the same torque; the checks below run on
+        // the batched one (the default picks per-level for small hierarchies).
+        let mut tau_by_method = Vec::new();
+        for method in [CouplingMethod::PerLevel, CouplingMethod::Batched] {
+            c.set_coupling_method(method);
+            c.evaluate(&q, &qd).unwrap();
+            tau_by_method.push(c.torque().clone());
+        }
+        worst[6] =
+            worst[6].max((&tau_by_method[0] - &tau_by_method[1]).norm() / tau_by_method[0].norm());
         let h = c.hierarchy();
         let ranks: Vec<usize> = h.levels().iter().map(|l| l.rank()).collect();
         if total_m > n {
@@ -307,6 +328,18 @@ fn identities_and_eq5_on_random_hierarchies() {
             }
             unreachable!()
         });
+        // u_i = Ż_iᵀ v_i, batched in the step, against the diagonal Ż_i (errors relative
+        // to the size of these products over the whole hierarchy: a level whose u is ~0
+        // shows only the rounding of the others' scale).
+        let u_scale: f64 = all
+            .iter()
+            .map(|l| l.z_dot().norm() * l.v().norm())
+            .sum::<f64>()
+            + 1e-300;
+        for l in &all {
+            let u_diag = l.z_dot().transpose() * l.v();
+            worst[7] = worst[7].max((&u_diag - l.coupling_velocity()).norm() / u_scale);
+        }
         let mu = &zfull * (&cc * zfull.transpose() + &mm * zdfull.transpose());
         let mut off = mu.clone();
         let mut o = 0;
@@ -365,8 +398,8 @@ fn identities_and_eq5_on_random_hierarchies() {
         cases += 1;
     }
     println!(
-        "{cases} cases ({with_excess} with Σm > n, {with_residual} with a residual level): ZMZ {:.1e}  qd {:.1e}  qd·τμ {:.1e}  μ_off skew {:.1e}  JZ {:.1e}  τ vs eq.(5) {:.1e}",
-        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]
+        "{cases} cases ({with_excess} with Σm > n, {with_residual} with a residual level): ZMZ {:.1e}  qd {:.1e}  qd·τμ {:.1e}  μ_off skew {:.1e}  JZ {:.1e}  τ vs eq.(5) {:.1e}  τ batched vs per-level {:.1e}  Żᵀv batched vs Ż {:.1e}",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7]
     );
     assert!(with_excess > 5 && with_residual > 5);
     assert!(
@@ -374,7 +407,9 @@ fn identities_and_eq5_on_random_hierarchies() {
             && worst[1] < 1e-9
             && worst[2] < 1e-10
             && worst[3] < 1e-9
-            && worst[4] < 1e-9,
+            && worst[4] < 1e-9
+            && worst[6] < 1e-10
+            && worst[7] < 1e-10,
         "{worst:?}"
     );
     assert!(worst[5] < 1e-6, "τ differs from eq. (5): {worst:?}");
