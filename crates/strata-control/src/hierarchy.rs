@@ -346,7 +346,8 @@ struct Stack {
 }
 
 impl Stack {
-    fn new(n: usize) -> Self {
+    /// Workspace for `n` joints and `levels` task levels (plus the residual level).
+    fn new(n: usize, levels: usize) -> Self {
         Self {
             zt: DMatrix::zeros(n, n),
             zdt: DMatrix::zeros(n, n),
@@ -356,7 +357,7 @@ impl Stack {
             jdhat: DMatrix::zeros(n, n),
             jpd_any: false,
             jd_any: false,
-            offsets: Vec::with_capacity(n + 1),
+            offsets: Vec::with_capacity(levels + 1),
             lamdot: DMatrix::zeros(n, n),
             k: 0,
         }
@@ -568,7 +569,7 @@ impl Hierarchy {
                 .collect(),
             residual: LevelDecoupling::new(0, n),
             residual_active: false,
-            stack: Stack::new(n),
+            stack: Stack::new(n, level_dims.len()),
             want_zdot: false,
             coupling: CouplingMethod::Auto,
             form_zdot: false,

@@ -99,5 +99,29 @@ fn control_step_does_not_allocate() {
             n, 0,
             "planar, 2 levels + residual, {kind:?}: {n} allocations"
         );
+
+        // More levels than joints (the paper's five, then its levels 2–5 again, which get
+        // rank 0), with both ways of computing the coupling velocities.
+        let (model, mut cfg) = common::planar_config(kind);
+        cfg.levels.extend(
+            presets::paper_simulation_levels(&model)
+                .unwrap()
+                .into_iter()
+                .skip(1),
+        );
+        let mut c = Controller::new(model, cfg).unwrap();
+        for method in [CouplingMethod::Batched, CouplingMethod::PerLevel] {
+            c.set_coupling_method(method);
+            c.step(&q, &qd).unwrap();
+            let n = count(|| {
+                for _ in 0..10 {
+                    c.step(&q, &qd).unwrap();
+                }
+            });
+            assert_eq!(
+                n, 0,
+                "planar, 9 levels, {method:?}, {kind:?}: {n} allocations"
+            );
+        }
     }
 }
