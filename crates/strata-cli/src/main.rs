@@ -20,7 +20,7 @@ enum Command {
     /// given states and print JSON (SPEC §9 layout).
     Dynamics(dynamics_cmd::DynamicsArgs),
     /// Simulate a scenario (file or embedded name) with one or all controllers; writes
-    /// DIR/<controller>/{log.csv, summary.json}, figures and DIR/report.md.
+    /// `DIR/<controller>/{log.csv, summary.json}`, figures and `DIR/report.md`.
     Run(sim_cmd::RunArgs),
     /// Reproduce a result of the paper: `paper-sim` runs the three controllers of
     /// Section V-A and writes Figs. 4–6 and the report.

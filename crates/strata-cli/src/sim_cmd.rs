@@ -20,7 +20,7 @@ pub struct RunArgs {
     /// Controller(s) to run: classical, local, global or all (default: the scenario's).
     #[arg(long, value_parser = ["classical", "local", "global", "all"])]
     controller: Option<String>,
-    /// Output directory (default: out/<scenario>).
+    /// Output directory (default: `out/<scenario>`).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Integration mode (default: the scenario's).
@@ -35,10 +35,10 @@ pub struct RunArgs {
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
     /// What to reproduce: `paper-sim` (Section V-A, Figs. 4–6), `paper-experiment`
-    /// (Section V-B, Figs. 7–8, in simulation) or `all` (both, into out/<name>).
+    /// (Section V-B, Figs. 7–8, in simulation) or `all` (both, into `out/<name>`).
     #[arg(value_parser = ["paper-sim", "paper-experiment", "all"])]
     what: String,
-    /// Output directory (default: out/<what>; with `all`: DIR/<name> for each).
+    /// Output directory (default: `out/<what>`; with `all`: `DIR/<name>` for each).
     #[arg(long)]
     out: Option<PathBuf>,
     /// No progress bar.
