@@ -1,0 +1,143 @@
+//! The `strata` command as a user runs it: listing, a short run with its file contract
+//! (SPEC §9: `log.csv` columns, `summary.json` keys), and bad input as a clear error.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn strata() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_strata"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("strata-cli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn scenarios_lists_the_embedded_ones() {
+    let out = strata().arg("scenarios").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in [
+        "paper-sim",
+        "paper-experiment",
+        "paper-experiment-push",
+        "paper-experiment-wall",
+    ] {
+        assert!(text.contains(name), "{name} missing from:\n{text}");
+    }
+}
+
+#[test]
+fn a_short_run_writes_the_log_and_summary_contract() {
+    let dir = scratch("run");
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, "extends = \"paper-sim\"\nduration = 0.05\n").unwrap();
+    let out_dir = dir.join("out");
+    let out = strata()
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--controller",
+            "local",
+            "--out",
+        ])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = std::fs::read_to_string(out_dir.join("local/log.csv")).unwrap();
+    let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+    let mut want = vec!["t", "kinetic", "total", "ext_work", "tank_global"];
+    let per_level = [
+        "kinetic",
+        "potential",
+        "tank",
+        "level",
+        "error",
+        "deviation",
+        "beta",
+        "alpha",
+        "rank",
+    ];
+    let level_cols: Vec<String> = (1..=5)
+        .flat_map(|i| per_level.iter().map(move |c| format!("{c}_{i}")))
+        .collect();
+    let joint_cols: Vec<String> = ["q", "qd", "tau"]
+        .iter()
+        .flat_map(|c| (1..=6).map(move |j| format!("{c}_{j}")))
+        .collect();
+    want.extend(level_cols.iter().map(String::as_str));
+    want.extend(joint_cols.iter().map(String::as_str));
+    // The columns first, in its order (SPEC §9: more may follow, never fewer).
+    assert_eq!(&header[..want.len()], &want[..]);
+    // One row per logged control period (0, 1 ms, …, 50 ms), all numbers finite.
+    let rows: Vec<&str> = log.lines().skip(1).collect();
+    assert_eq!(rows.len(), 51);
+    for row in &rows {
+        assert_eq!(row.split(',').count(), header.len());
+        assert!(
+            row.split(',')
+                .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)),
+            "{row}"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("local/summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "energy_generated",
+        "max_energy_increase",
+        "active_intervals",
+        "wall_time_s",
+    ] {
+        assert!(
+            summary.get(key).is_some(),
+            "summary.json lacks {key}: {summary}"
+        );
+    }
+    let levels = summary["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 5);
+    for level in levels {
+        for key in [
+            "max_level_energy",
+            "max_level_energy_increase",
+            "final_error",
+        ] {
+            assert!(level.get(key).is_some(), "a level lacks {key}: {level}");
+        }
+    }
+    assert!(summary["max_energy_increase"].as_f64().unwrap() <= 1e-6);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let dir = scratch("bad");
+    let missing = strata()
+        .args(["run", dir.join("no-such-file.toml").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!missing.status.success());
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert!(err.contains("no-such-file"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+
+    let scenario = dir.join("bad.toml");
+    std::fs::write(&scenario, "extends = \"paper-sim\"\nduration = -1.0\n").unwrap();
+    let bad = strata()
+        .args(["run", scenario.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("duration"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
