@@ -487,3 +487,57 @@ fn eq5(
     }
     tau
 }
+
+/// `Ż_i` (diagnostic) and the batched `u_i = Ż_iᵀ v_i` of the step against central
+/// differences of the library's own `Z_i` along `q̇` (`Z` depends on `q` only; the pivot
+/// choice is the same at `q ± h q̇` for these states, checked by the ranks).
+#[test]
+fn z_dot_and_coupling_velocities_match_finite_differences() {
+    let mut rng = Rng(12345);
+    let (mut compared, mut worst_zd, mut worst_u) = (0, 0.0f64, 0.0f64);
+    for _case in 0..20 {
+        let n = 3 + rng.u(6);
+        let model = random_robot(&mut rng, n);
+        let nlev = 2 + rng.u(5);
+        let levels = random_levels(&mut rng, &model, nlev);
+        let mut cfg = ControllerConfig::new(ControllerKind::Classical, levels);
+        cfg.residual_damping = 0.7;
+        let mut c = Controller::new(model.clone(), cfg).unwrap();
+        c.set_z_dot_diagnostics(true);
+        c.set_coupling_method(CouplingMethod::Batched);
+        let q = DVector::from_fn(n, |_, _| rng.f() * 1.5);
+        let qd = DVector::from_fn(n, |_, _| rng.f());
+        let h = 1e-6;
+        let zs = |c: &mut Controller, q: &DVector<f64>| -> Vec<DMatrix<f64>> {
+            c.evaluate(q, &qd).unwrap();
+            c.hierarchy()
+                .levels()
+                .iter()
+                .map(|l| l.z().into_owned())
+                .collect()
+        };
+        let zp = zs(&mut c, &(&q + &qd * h));
+        let zm = zs(&mut c, &(&q - &qd * h));
+        c.evaluate(&q, &qd).unwrap();
+        for (i, l) in c.hierarchy().levels().iter().enumerate() {
+            let k = l.rank();
+            if k == 0 || zp[i].nrows() != k || zm[i].nrows() != k {
+                continue;
+            }
+            let zd_fd = (&zp[i] - &zm[i]) / (2.0 * h);
+            let scale = zd_fd.norm().max(l.z().norm() * qd.norm());
+            worst_zd = worst_zd.max((l.z_dot() - &zd_fd).norm() / scale);
+            let u_fd = zd_fd.transpose() * l.v();
+            worst_u = worst_u.max((l.coupling_velocity() - &u_fd).norm() / (scale * l.v().norm()));
+            compared += 1;
+        }
+    }
+    println!(
+        "{compared} levels: Ż against central differences {worst_zd:.1e}, Żᵀv (batched) {worst_u:.1e}"
+    );
+    assert!(compared > 30, "{compared}");
+    assert!(
+        worst_zd < 1e-6 && worst_u < 1e-6,
+        "{worst_zd:e} {worst_u:e}"
+    );
+}
