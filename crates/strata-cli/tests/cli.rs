@@ -54,29 +54,15 @@ fn a_short_run_writes_the_log_and_summary_contract() {
     );
     let log = std::fs::read_to_string(out_dir.join("local/log.csv")).unwrap();
     let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
-    let mut want = vec!["t", "kinetic", "total", "ext_work", "tank_global"];
-    let per_level = [
-        "kinetic",
-        "potential",
-        "tank",
-        "level",
-        "error",
-        "deviation",
-        "beta",
-        "alpha",
-        "rank",
-    ];
-    let level_cols: Vec<String> = (1..=5)
-        .flat_map(|i| per_level.iter().map(move |c| format!("{c}_{i}")))
-        .collect();
-    let joint_cols: Vec<String> = ["q", "qd", "tau"]
-        .iter()
-        .flat_map(|c| (1..=6).map(move |j| format!("{c}_{j}")))
-        .collect();
-    want.extend(level_cols.iter().map(String::as_str));
-    want.extend(joint_cols.iter().map(String::as_str));
-    // The columns first, in its order (SPEC §9: more may follow, never fewer).
-    assert_eq!(&header[..want.len()], &want[..]);
+    // The full column order is tested on the simulator's log (strata-sim's
+    // `log_columns_come_first_in_the_fixed_order`); here: the file the command writes
+    // carries it (first columns, and the joint block after the 9 × 5 level columns).
+    assert_eq!(
+        &header[..5],
+        &["t", "kinetic", "total", "ext_work", "tank_global"]
+    );
+    assert_eq!(header[5 + 9 * 5], "q_1");
+    assert_eq!(header[5 + 9 * 5 + 3 * 6 - 1], "tau_6");
     // One row per logged control period (0, 1 ms, …, 50 ms), all numbers finite.
     let rows: Vec<&str> = log.lines().skip(1).collect();
     assert_eq!(rows.len(), 51);

@@ -289,8 +289,6 @@ pub struct Hierarchy {
     /// gets `Ż_iᵀ v_i` without them).
     want_zdot: bool,
     coupling: CouplingMethod,
-    /// Whether this step forms the per-level `Ż_i` (per-level coupling or diagnostics).
-    form_zdot: bool,
     /// `W = U⁻ᵀ V` and the `K × L` / `n × L` products of the coupling velocities.
     w_blk: DMatrix<f64>,
     g_blk: DMatrix<f64>,
@@ -340,6 +338,10 @@ struct Stack {
     jd_any: bool,
     /// Column offset and rank of every stacked level (`Uᵀ` blocks in the levels).
     offsets: Vec<(usize, usize)>,
+    /// What this step stacks besides `Zᵀ`, `Xᵀ`: `Żᵀ`, `Λ̇` (per-level `Ż`) and `J_pᵀ`,
+    /// `J̇_pᵀ`, `Ĵ_dᵀ` (batched coupling velocities).
+    form_zdot: bool,
+    batched: bool,
     /// Block-diagonal `Λ̇` of the stacked levels (`K × K`; with `Ż` diagnostics only).
     lamdot: DMatrix<f64>,
     k: usize,
@@ -358,24 +360,27 @@ impl Stack {
             jpd_any: false,
             jd_any: false,
             offsets: Vec::with_capacity(levels + 1),
+            form_zdot: false,
+            batched: false,
             lamdot: DMatrix::zeros(n, n),
             k: 0,
         }
     }
 
-    fn clear(&mut self, want_zdot: bool) {
+    fn clear(&mut self, form_zdot: bool, batched: bool) {
         self.k = 0;
         self.jpd_any = false;
         self.jd_any = false;
         self.offsets.clear();
-        if want_zdot {
+        self.form_zdot = form_zdot;
+        self.batched = batched;
+        if form_zdot {
             self.lamdot.as_mut_slice().fill(0.0);
         }
     }
 
-    /// Appends a level (`jpd_zero`: its `J̇_p` is zero and not stored; `batched`: keep
-    /// what the batched coupling velocities need).
-    fn push(&mut self, lvl: &LevelDecoupling, jpd_zero: bool, want_zdot: bool, batched: bool) {
+    /// Appends a level.
+    fn push(&mut self, lvl: &LevelDecoupling) {
         let (n, k, o) = (self.zt.nrows(), lvl.rank, self.k);
         self.offsets.push((o, k));
         if k == 0 {
@@ -384,10 +389,10 @@ impl Stack {
         let cols = o * n..(o + k) * n;
         self.zt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.zt.as_slice()[..k * n]);
         self.xt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.xt.as_slice()[..k * n]);
-        if batched {
-            self.push_batched(lvl, jpd_zero, cols.clone());
+        if self.batched {
+            self.push_batched(lvl, cols.clone());
         }
-        if want_zdot {
+        if self.form_zdot {
             self.zdt.as_mut_slice()[cols].copy_from_slice(&lvl.zdt.as_slice()[..k * n]);
         }
         if lvl.lamdot_valid {
@@ -401,16 +406,11 @@ impl Stack {
         self.k += k;
     }
 
-    fn push_batched(
-        &mut self,
-        lvl: &LevelDecoupling,
-        jpd_zero: bool,
-        cols: std::ops::Range<usize>,
-    ) {
+    fn push_batched(&mut self, lvl: &LevelDecoupling, cols: std::ops::Range<usize>) {
         let k = lvl.rank;
         let n = self.zt.nrows();
         self.jpt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.jpt.as_slice()[..k * n]);
-        if jpd_zero {
+        if lvl.jpd_zero {
             self.jpdt.as_mut_slice()[cols.clone()].fill(0.0);
         } else {
             self.jpdt.as_mut_slice()[cols.clone()].copy_from_slice(&lvl.jpdt.as_slice()[..k * n]);
@@ -572,7 +572,6 @@ impl Hierarchy {
             stack: Stack::new(n, level_dims.len()),
             want_zdot: false,
             coupling: CouplingMethod::Auto,
-            form_zdot: false,
             w_blk: DMatrix::zeros(n, level_dims.len() + 1),
             g_blk: DMatrix::zeros(n, level_dims.len() + 1),
             p1: DMatrix::zeros(n, level_dims.len() + 1),
@@ -705,18 +704,19 @@ impl Hierarchy {
             CouplingMethod::PerLevel => true,
             CouplingMethod::Auto => n < 2 * (self.levels.len() + 1),
         };
-        self.form_zdot = self.want_zdot || per_level;
+        // The per-level `Ż_i` are formed for per-level coupling or as diagnostics.
+        let form_zdot = self.want_zdot || per_level;
         let ctx = Context {
             minv: MatRef::from(minv),
             mdot: MatRef::from(mdot),
-            want_zdot: self.form_zdot,
+            form_zdot,
             batched: !per_level,
             minv_scale: (0..n).map(|i| minv[(i, i)]).fold(0.0, f64::max),
             rank_tol: self.rank_tol,
         };
         let mut remaining = n;
         let r = self.levels.len();
-        self.stack.clear(self.form_zdot);
+        self.stack.clear(form_zdot, !per_level);
         for (idx, lvl) in self.levels.iter_mut().enumerate() {
             let kind = if idx + 1 == r && lvl.m >= remaining {
                 BasisKind::Remaining
@@ -732,8 +732,7 @@ impl Hierarchy {
                 &mut self.s1,
                 &mut self.s2,
             )?;
-            self.stack
-                .push(lvl, lvl.jpd_zero, self.form_zdot, !per_level);
+            self.stack.push(lvl);
             remaining -= lvl.rank;
         }
         self.residual_active = remaining > 0;
@@ -751,12 +750,7 @@ impl Hierarchy {
             self.residual.rank = 0;
         }
         if self.residual_active {
-            self.stack.push(
-                &self.residual,
-                self.residual.jpd_zero,
-                self.form_zdot,
-                !per_level,
-            );
+            self.stack.push(&self.residual);
         }
         self.velocities_and_coupling(m, c, qd, ctx.minv, ctx.mdot, per_level)
     }
@@ -1125,7 +1119,8 @@ impl Hierarchy {
 struct Context<'a> {
     minv: MatRef<'a>,
     mdot: MatRef<'a>,
-    want_zdot: bool,
+    /// Whether to form the per-level `Ż_i` and `Λ̇_i`.
+    form_zdot: bool,
     /// Whether the batched coupling velocities need `Ĵ_d` and the stacked `J_p`, `J̇_p`.
     batched: bool,
     minv_scale: f64,
@@ -1312,8 +1307,8 @@ fn level_basis(
     );
     lvl.jpd_zero = jpdot_zero;
     let kp = prev.k;
-    let want_zdot = ctx.want_zdot;
-    if want_zdot {
+    let form_zdot = ctx.form_zdot;
+    if form_zdot {
         // Diagnostic Ż (the control step does not need it, see `coupling_velocities`):
         // Żᵀ = M⁻¹ (J̇_pᵀ − Ṁ M⁻¹ J_pᵀ) − Σ_j [X_jᵀ (Z_j J̇_pᵀ + Ż_j J_pᵀ − Λ̇_j Q_j) + Ż_jᵀ Q_j],
         // Q_j = X_j J_pᵀ.
@@ -1366,7 +1361,7 @@ fn level_basis(
             gemm(-1.0, prev.jdhat_ref(), Op::N, q, Op::N, 1.0, jd)?;
         }
     }
-    if want_zdot && kp > 0 {
+    if form_zdot && kp > 0 {
         let q = MatRef::from(&lvl.uq).block(0, 0, kp, k);
         let mut r = MatMut::from(&mut *s2).block(0, 0, kp, k);
         if unit_rows {
@@ -1391,7 +1386,7 @@ fn level_basis(
         MatRef::from(&lvl.lam_chol).block(0, 0, k, k),
         MatMut::from(&mut lvl.xt).left(k),
     )?;
-    if want_zdot && k < remaining {
+    if form_zdot && k < remaining {
         // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, needed by the lower levels' Ż.
         let mut ld = MatMut::from(&mut lvl.lamdot).block(0, 0, k, k);
         let (zt, zdt) = (
