@@ -10,8 +10,8 @@
 use crate::error::{invalid, Result};
 use nalgebra::{DMatrix, DMatrixViewMut, Matrix6xX, SMatrix, Vector3, Vector6};
 use strata_dynamics::{
-    frame_jacobian, frame_jacobian_dot, frame_placement, frame_velocity, Data, Model,
-    ReferenceFrame,
+    frame_jacobian, frame_jacobian_dot, frame_placement, frame_velocity, point_jacobian_column,
+    point_jacobian_column_dot, Data, Model, ReferenceFrame,
 };
 
 /// The geometry of a task's coordinates.
@@ -378,21 +378,20 @@ fn adjugate_and_derivative(
 /// paper's planar robot uses x, y and the rotation about z). Gradient and its time
 /// derivative are analytic: `∂J/∂q_k` follows from the joint twists
 /// (`∂S_j/∂q_k = S_k × S_j` for `k` an ancestor of `j`) and `d/dt ∂J/∂q_k` from
-/// `Ṡ = v × S` — no finite differences.
+/// `Ṡ = v × S` — no finite differences — in `O(r² d)` for a frame `d` joints deep.
 #[derive(Debug)]
 pub struct Manipulability {
     name: String,
     frame: usize,
     rows: Vec<usize>,
-    jac: Matrix6xX<f64>,
-    jac_dot: Matrix6xX<f64>,
-    js: DMatrix<f64>,
-    jsdot: DMatrix<f64>,
-    /// `adj(A) J` and `d/dt (adj(A) J)` with `A = J Jᵀ` (r × n).
-    adj_j: DMatrix<f64>,
-    adj_j_dot: DMatrix<f64>,
+    /// Per supporting joint of the frame (in [`Model::support`] order): the Jacobian
+    /// column at the frame origin, its derivative, and the weights `w = P J_s` column
+    /// and `ẇ` scattered onto the six rows (`P = adj(J_s J_sᵀ)`).
+    col: Vec<Vector6<f64>>,
+    col_dot: Vec<Vector6<f64>>,
+    weight: Vec<Vector6<f64>>,
+    weight_dot: Vec<Vector6<f64>>,
     a: DMatrix<f64>,
-    grad_terms: Vec<f64>,
     regularization: f64,
 }
 
@@ -429,22 +428,13 @@ impl Manipulability {
             name: format!("{frame_name}.manipulability"),
             frame: frame(model, frame_name)?,
             rows: rows.to_vec(),
-            jac: Matrix6xX::zeros(n),
-            jac_dot: Matrix6xX::zeros(n),
-            js: DMatrix::zeros(r, n),
-            jsdot: DMatrix::zeros(r, n),
-            adj_j: DMatrix::zeros(r, n),
-            adj_j_dot: DMatrix::zeros(r, n),
+            col: vec![Vector6::zeros(); n],
+            col_dot: vec![Vector6::zeros(); n],
+            weight: vec![Vector6::zeros(); n],
+            weight_dot: vec![Vector6::zeros(); n],
             a: DMatrix::zeros(r, r),
-            grad_terms: vec![0.0; n],
             regularization: Self::DEFAULT_REGULARIZATION,
         })
-    }
-
-    /// Bodies are in depth-first order, so the subtree of `k` is `k..subtree_end(k)`.
-    #[inline]
-    fn is_ancestor_or_self(model: &Model, k: usize, j: usize) -> bool {
-        k <= j && j < model.subtree_end(k)
     }
 }
 
@@ -463,116 +453,113 @@ impl Task for Manipulability {
         mut j_out: DMatrixViewMut<'_, f64>,
         mut jd_out: DMatrixViewMut<'_, f64>,
     ) -> Result<()> {
-        let n = model.nv();
         let f = self.frame;
-        frame_jacobian(
-            model,
-            data,
-            f,
-            ReferenceFrame::LocalWorldAligned,
-            &mut self.jac,
-        )?;
-        frame_jacobian_dot(
-            model,
-            data,
-            f,
-            ReferenceFrame::LocalWorldAligned,
-            &mut self.jac_dot,
-        )?;
-        for (r, &row) in self.rows.iter().enumerate() {
-            self.js.row_mut(r).copy_from(&self.jac.row(row));
-            self.jsdot.row_mut(r).copy_from(&self.jac_dot.row(row));
-        }
-        // A = J Jᵀ (r × r), its adjugate P = adj(A) = det(A)·A⁻¹ and Ṗ. The adjugate stays
-        // smooth through singularities, where A⁻¹ does not.
         let r = self.rows.len();
+        j_out.fill(0.0);
+        jd_out.fill(0.0);
+        let support = match model.frames()[f].body {
+            Some(body) => model.support(body),
+            None => &[],
+        };
+        let p = frame_placement(model, data, f).translation;
+        let p_dot = lin(&frame_velocity(model, data, f));
+        // Only the supporting joints have non-zero Jacobian columns.
+        for (c, &j) in support.iter().enumerate() {
+            self.col[c] = point_jacobian_column(data, j, &p);
+            self.col_dot[c] = point_jacobian_column_dot(data, j, &p, &p_dot);
+        }
+        let (col, col_dot) = (&self.col[..support.len()], &self.col_dot[..support.len()]);
+        // A = J_s J_sᵀ (r × r) and Ȧ; the adjugate P = adj(A) = det(A)·A⁻¹ and Ṗ stay
+        // smooth through singularities, where A⁻¹ does not.
         let mut a = SMatrix::<f64, 6, 6>::zeros();
         let mut adot = SMatrix::<f64, 6, 6>::zeros();
+        for (cj, cdj) in col.iter().zip(col_dot) {
+            for (i, &ri) in self.rows.iter().enumerate() {
+                for (l, &rl) in self.rows.iter().enumerate().take(i + 1) {
+                    a[(i, l)] += cj[ri] * cj[rl];
+                    adot[(i, l)] += cdj[ri] * cj[rl] + cj[ri] * cdj[rl];
+                }
+            }
+        }
         for i in 0..r {
-            for j in 0..r {
-                a[(i, j)] = self.js.row(i).dot(&self.js.row(j));
-                adot[(i, j)] =
-                    self.jsdot.row(i).dot(&self.js.row(j)) + self.js.row(i).dot(&self.jsdot.row(j));
+            for l in 0..i {
+                a[(l, i)] = a[(i, l)];
+                adot[(l, i)] = adot[(i, l)];
             }
         }
         let (det, p_adj, p_adj_dot) = adjugate_and_derivative(&a, &adot, r, &mut self.a);
         let m = (det.max(0.0) + self.regularization * self.regularization).sqrt();
         x[0] = m;
-        // PJ and ṖJ + PJ̇ (r × n)
-        for c in 0..n {
-            for i in 0..r {
+        // Weights w = P J_s and ẇ = Ṗ J_s + P J̇_s of every column, on the six rows.
+        for c in 0..support.len() {
+            let (cj, cdj) = (&self.col[c], &self.col_dot[c]);
+            let (mut w, mut wd) = (Vector6::zeros(), Vector6::zeros());
+            for (i, &ri) in self.rows.iter().enumerate() {
                 let (mut s1, mut s2) = (0.0, 0.0);
-                for l in 0..r {
-                    s1 += p_adj[(i, l)] * self.js[(l, c)];
-                    s2 += p_adj_dot[(i, l)] * self.js[(l, c)] + p_adj[(i, l)] * self.jsdot[(l, c)];
+                for (l, &rl) in self.rows.iter().enumerate() {
+                    s1 += p_adj[(i, l)] * cj[rl];
+                    s2 += p_adj_dot[(i, l)] * cj[rl] + p_adj[(i, l)] * cdj[rl];
                 }
-                self.adj_j[(i, c)] = s1;
-                self.adj_j_dot[(i, c)] = s2;
+                w[ri] = s1;
+                wd[ri] = s2;
             }
+            self.weight[c] = w;
+            self.weight_dot[c] = wd;
         }
-
-        let p = frame_placement(model, data, f).translation;
-        let p_dot = lin(&frame_velocity(model, data, f));
-        let Some(body) = model.frames()[f].body else {
-            j_out.fill(0.0);
-            jd_out.fill(0.0);
-            return Ok(());
+        // s_k = ½ ∂det/∂q_k = Σ_j w_j · ∂_k J_j over the supporting joints j, where
+        // ∂_k J_j = X(p) (S_k × S_j) [k strict ancestor of j] + (ω_j × Jp_k; 0), with X(p)
+        // the shift of a world-origin twist to the point p and Jp_k the linear part of
+        // column k. With the wrench F_j = X(p)ᵀ w_j = (w_lin, w_ang + p × w_lin) and
+        // f · (a × b) = a · (b ×* f), both sums collapse to
+        //   s_k = S_k · Σ_{j below k} S_j ×* F_j + Jp_k · Σ_j w_lin,j × ω_j,
+        // one pass for the lever sum and one up the support; ṡ_k is the time derivative
+        // of the same expression.
+        let wrench = |w: &Vector6<f64>, p: &Vector3<f64>| -> Vector6<f64> {
+            let l = lin(w);
+            let n = ang(w) + p.cross(&l);
+            Vector6::new(l[0], l[1], l[2], n[0], n[1], n[2])
         };
-        let cross = |a: &Vector6<f64>, b: &Vector6<f64>| -> Vector6<f64> {
-            let l = ang(a).cross(&lin(b)) + lin(a).cross(&ang(b));
-            let w = ang(a).cross(&ang(b));
-            Vector6::new(l[0], l[1], l[2], w[0], w[1], w[2])
+        // v ×* f for a twist v = (v, ω) and a wrench f = (f, n): (ω × f, ω × n + v × f).
+        let cross_force = |v: &Vector6<f64>, f: &Vector6<f64>| -> Vector6<f64> {
+            let (vl, va, fl, fa) = (lin(v), ang(v), lin(f), ang(f));
+            let l = va.cross(&fl);
+            let a = va.cross(&fa) + vl.cross(&fl);
+            Vector6::new(l[0], l[1], l[2], a[0], a[1], a[2])
         };
+        let (mut lever, mut lever_dot) = (Vector3::zeros(), Vector3::zeros());
+        for c in 0..support.len() {
+            let (w_lin, wd_lin) = (lin(&self.weight[c]), lin(&self.weight_dot[c]));
+            let (om, om_d) = (ang(&self.col[c]), ang(&self.col_dot[c]));
+            lever += w_lin.cross(&om);
+            lever_dot += wd_lin.cross(&om) + w_lin.cross(&om_d);
+        }
+        // `support` runs from the frame's body up to the root: `below` collects
+        // Σ_{j below k} S_j ×* F_j on the way.
+        let (mut below, mut below_dot) = (Vector6::zeros(), Vector6::zeros());
         let mut m_dot = 0.0;
-        for k in 0..n {
-            // s_k = ½ ∂det/∂q_k = tr(P J ∂_kJᵀ),  ṡ_k = tr((ṖJ + PJ̇) ∂_kJᵀ) + tr(PJ ∂_kJ̇ᵀ),
-            // accumulated column by column of ∂_kJ (only ancestors of the frame's body have
-            // non-zero columns).
-            let (mut s_k, mut sd_k) = (0.0, 0.0);
-            if Self::is_ancestor_or_self(model, k, body) {
-                let s_kk = data.motion_subspace(k);
-                let sd_kk = data.motion_subspace_dot(k);
-                let jp_k = lin(s_kk) + ang(s_kk).cross(&p);
-                let jpd_k = Vector3::new(
-                    self.jac_dot[(0, k)],
-                    self.jac_dot[(1, k)],
-                    self.jac_dot[(2, k)],
-                );
-                let mut jj = Some(body);
-                while let Some(j) = jj {
-                    let s_j = data.motion_subspace(j);
-                    let sd_j = data.motion_subspace_dot(j);
-                    let (ds, dsd) = if k != j && Self::is_ancestor_or_self(model, k, j) {
-                        (cross(s_kk, s_j), cross(sd_kk, s_j) + cross(s_kk, sd_j))
-                    } else {
-                        (Vector6::zeros(), Vector6::zeros())
-                    };
-                    let l = lin(&ds) + ang(&ds).cross(&p) + ang(s_j).cross(&jp_k);
-                    let w = ang(&ds);
-                    let ld = lin(&dsd)
-                        + ang(&dsd).cross(&p)
-                        + ang(&ds).cross(&p_dot)
-                        + ang(sd_j).cross(&jp_k)
-                        + ang(s_j).cross(&jpd_k);
-                    let wd = ang(&dsd);
-                    let col = [l[0], l[1], l[2], w[0], w[1], w[2]];
-                    let col_d = [ld[0], ld[1], ld[2], wd[0], wd[1], wd[2]];
-                    for (rr, &row) in self.rows.iter().enumerate() {
-                        let (pj, pjd) = (self.adj_j[(rr, j)], self.adj_j_dot[(rr, j)]);
-                        s_k += pj * col[row];
-                        sd_k += pjd * col[row] + pj * col_d[row];
-                    }
-                    jj = model.bodies()[j].parent;
-                }
+        for (c, &k) in support.iter().enumerate() {
+            let (s_k, sd_k) = (data.motion_subspace(k), data.motion_subspace_dot(k));
+            let (jp_k, jpd_k) = (lin(&self.col[c]), lin(&self.col_dot[c]));
+            let s = s_k.dot(&below) + jp_k.dot(&lever);
+            let sd =
+                sd_k.dot(&below) + s_k.dot(&below_dot) + jpd_k.dot(&lever) + jp_k.dot(&lever_dot);
+            j_out[(0, k)] = s / m;
+            jd_out[(0, k)] = sd;
+            m_dot += s * data.qd()[k];
+            let (w, wd) = (&self.weight[c], &self.weight_dot[c]);
+            let fk = wrench(w, &p);
+            let mut fk_dot = wrench(wd, &p);
+            let pd_w = p_dot.cross(&lin(w));
+            for i in 0..3 {
+                fk_dot[3 + i] += pd_w[i];
             }
-            j_out[(0, k)] = s_k / m;
-            self.grad_terms[k] = sd_k;
-            m_dot += s_k * data.qd()[k];
+            below += cross_force(s_k, &fk);
+            below_dot += cross_force(sd_k, &fk) + cross_force(s_k, &fk_dot);
         }
         // m = sqrt(det + δ²): ∂m = s/m, ṁ = Σ s_l q̇_l / m, d/dt (s_k/m) = ṡ_k/m − s_k ṁ/m².
         m_dot /= m;
-        for k in 0..n {
-            jd_out[(0, k)] = self.grad_terms[k] / m - j_out[(0, k)] * m_dot / m;
+        for &k in support {
+            jd_out[(0, k)] = jd_out[(0, k)] / m - j_out[(0, k)] * m_dot / m;
         }
         Ok(())
     }

@@ -228,52 +228,118 @@ fn invalid_gains_and_tanks_are_rejected() {
     assert!(e.contains("period"), "{e}");
 }
 
-#[test]
-fn manipulability_gradient_and_its_derivative_match_finite_differences() {
-    let model = builtin::paper_planar6();
-    let mut task = Manipulability::new(&model, "tcp", &[0, 1, 5]).unwrap();
-    let mut data = strata_dynamics::Data::new(&model);
-    let mut rng = Rng(3);
-    let eval = |task: &mut Manipulability,
-                data: &mut strata_dynamics::Data,
-                q: &DVector<f64>,
-                qd: &DVector<f64>| {
-        strata_dynamics::update_kinematics(&model, data, q, qd).unwrap();
-        let (mut j, mut jd) = (DMatrix::zeros(1, 6), DMatrix::zeros(1, 6));
+/// Largest relative errors of the manipulability's gradient `J` and of `J̇` against
+/// central differences, at 30 random states around `q0`.
+fn manipulability_fd_errors(
+    model: &strata_dynamics::Model,
+    frame: &str,
+    rows: &[usize],
+    q0: &DVector<f64>,
+    seed: u64,
+) -> [f64; 2] {
+    let n = model.nv();
+    let mut task = Manipulability::new(model, frame, rows).unwrap();
+    let mut data = strata_dynamics::Data::new(model);
+    let mut rng = Rng(seed);
+    let mut eval = |q: &DVector<f64>, qd: &DVector<f64>| {
+        strata_dynamics::update_kinematics(model, &mut data, q, qd).unwrap();
+        let (mut j, mut jd) = (DMatrix::zeros(1, n), DMatrix::zeros(1, n));
         let mut x = [0.0];
         task.evaluate(
-            &model,
-            data,
+            model,
+            &data,
             &mut x,
-            j.columns_mut(0, 6),
-            jd.columns_mut(0, 6),
+            j.columns_mut(0, n),
+            jd.columns_mut(0, n),
         )
         .unwrap();
         (x[0], j, jd)
     };
     let mut worst = [0.0f64; 2];
     for _ in 0..30 {
-        let q = DVector::from_fn(6, |i, _| builtin::PAPER_PLANAR6_Q0[i] + 0.7 * rng.f());
-        let qd = DVector::from_fn(6, |_, _| rng.f());
-        let (_, j, jd) = eval(&mut task, &mut data, &q, &qd);
+        let q = DVector::from_fn(n, |i, _| q0[i] + 0.7 * rng.f());
+        let qd = DVector::from_fn(n, |_, _| rng.f());
+        let (_, j, jd) = eval(&q, &qd);
         let h = 1e-6;
-        for k in 0..6 {
-            let mut e = DVector::zeros(6);
+        for k in 0..n {
+            let mut e = DVector::zeros(n);
             e[k] = h;
-            let fd = (eval(&mut task, &mut data, &(&q + &e), &qd).0
-                - eval(&mut task, &mut data, &(&q - &e), &qd).0)
-                / (2.0 * h);
+            let fd = (eval(&(&q + &e), &qd).0 - eval(&(&q - &e), &qd).0) / (2.0 * h);
             worst[0] = worst[0].max((fd - j[(0, k)]).abs() / j.norm());
         }
-        let jp = eval(&mut task, &mut data, &(&q + &qd * h), &qd).1;
-        let jm = eval(&mut task, &mut data, &(&q - &qd * h), &qd).1;
+        let jp = eval(&(&q + &qd * h), &qd).1;
+        let jm = eval(&(&q - &qd * h), &qd).1;
         worst[1] = worst[1].max(((jp - jm) / (2.0 * h) - jd.clone()).norm() / jd.norm().max(1e-9));
     }
-    println!(
-        "manipulability: gradient vs FD {:.1e}, J̇ vs FD {:.1e}",
-        worst[0], worst[1]
+    worst
+}
+
+#[test]
+fn manipulability_gradient_and_its_derivative_match_finite_differences() {
+    let robot = |rel: &str, locks: &[&str]| {
+        let path = format!("{}/../../robots/{rel}", env!("CARGO_MANIFEST_DIR"));
+        let locks: Vec<(String, f64)> = locks.iter().map(|j| (j.to_string(), 0.0)).collect();
+        strata_dynamics::Model::from_urdf_file_with_locks(&path, &locks).unwrap()
+    };
+    let planar = builtin::paper_planar6();
+    let fingers = ["panda_finger_joint1", "panda_finger_joint2"];
+    let panda = robot("third_party/panda/panda.urdf", &fingers);
+    let tree = robot("tree8/tree8.urdf", &[]);
+    let bent = |m: &strata_dynamics::Model| DVector::from_fn(m.nv(), |i, _| 0.3 + 0.2 * i as f64);
+    // The paper's planar rows; a 3-D arm with the translational rows (3 × 3 adjugate) and
+    // all six (the general Cholesky path); a branch of a tree, with rows of mixed kinds.
+    type Case<'a> = (
+        &'a str,
+        &'a strata_dynamics::Model,
+        &'a str,
+        &'a [usize],
+        DVector<f64>,
     );
-    assert!(worst[0] < 1e-7 && worst[1] < 1e-6, "{worst:?}");
+    let cases: [Case; 5] = [
+        (
+            "planar tcp (x, y, θ)",
+            &planar,
+            "tcp",
+            &[0, 1, 5],
+            DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0),
+        ),
+        (
+            "panda hand (x, y, z)",
+            &panda,
+            "panda_hand_tcp",
+            &[0, 1, 2],
+            bent(&panda),
+        ),
+        (
+            "panda hand, all rows",
+            &panda,
+            "panda_hand",
+            &[0, 1, 2, 3, 4, 5],
+            bent(&panda),
+        ),
+        (
+            "tree8 left tip (y, ωx)",
+            &tree,
+            "left_tip",
+            &[1, 3],
+            bent(&tree),
+        ),
+        (
+            "tree8 right tip (x, z, ωz)",
+            &tree,
+            "right_tip",
+            &[0, 2, 5],
+            bent(&tree),
+        ),
+    ];
+    for (i, (label, model, frame, rows, q0)) in cases.iter().enumerate() {
+        let worst = manipulability_fd_errors(model, frame, rows, q0, 3 + i as u64);
+        println!(
+            "manipulability, {label}: gradient vs FD {:.1e}, J̇ vs FD {:.1e}",
+            worst[0], worst[1]
+        );
+        assert!(worst[0] < 1e-7 && worst[1] < 1e-6, "{label}: {worst:?}");
+    }
 }
 
 #[test]

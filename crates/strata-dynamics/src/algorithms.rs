@@ -370,6 +370,32 @@ pub fn frame_velocity(model: &Model, data: &Data, frame: usize) -> Vector6<f64> 
     }
 }
 
+/// Column `j` of the local-world-aligned Jacobian of a point `p` (world coordinates)
+/// that moves with a descendant of joint `j`: `(v_j + ω_j × p, ω_j)` for the joint's
+/// world motion subspace `S_j = (v_j, ω_j)`. Columns of joints that do not support the
+/// point are zero; that choice is the caller's (see [`Model::support`]).
+#[inline]
+pub fn point_jacobian_column(data: &Data, j: usize, p: &Vector3<f64>) -> Vector6<f64> {
+    let s = &data.motion_subspace[j];
+    spatial(&(lin(s) + ang(s).cross(p)), &ang(s))
+}
+
+/// Time derivative of [`point_jacobian_column`] for the point velocity `ṗ`:
+/// `(v̇_j + ω̇_j × p + ω_j × ṗ, ω̇_j)` with `Ṡ_j = (v̇_j, ω̇_j)`.
+#[inline]
+pub fn point_jacobian_column_dot(
+    data: &Data,
+    j: usize,
+    p: &Vector3<f64>,
+    p_dot: &Vector3<f64>,
+) -> Vector6<f64> {
+    let (s, sd) = (&data.motion_subspace[j], &data.motion_subspace_dot[j]);
+    spatial(
+        &(lin(sd) + ang(sd).cross(p) + ang(s).cross(p_dot)),
+        &ang(sd),
+    )
+}
+
 /// Frame Jacobian (6 × n, linear rows first) in the chosen reference frame.
 pub fn frame_jacobian<S: StorageMut<f64, U6, Dyn>>(
     model: &Model,
@@ -444,33 +470,27 @@ fn frame_jacobian_impl<S: StorageMut<f64, U6, Dyn>>(
             continue;
         }
         next += 1;
-        let s = &data.motion_subspace[j];
         let col = if !derivative {
             match reference {
-                ReferenceFrame::World => *s,
-                ReferenceFrame::LocalWorldAligned => spatial(&(lin(s) + ang(s).cross(&p)), &ang(s)),
+                ReferenceFrame::World => data.motion_subspace[j],
+                ReferenceFrame::LocalWorldAligned => point_jacobian_column(data, j, &p),
                 ReferenceFrame::Local => {
-                    spatial(&(rt * (lin(s) + ang(s).cross(&p))), &(rt * ang(s)))
+                    let c = point_jacobian_column(data, j, &p);
+                    spatial(&(rt * lin(&c)), &(rt * ang(&c)))
                 }
             }
         } else {
-            let sd = &data.motion_subspace_dot[j];
             match reference {
-                ReferenceFrame::World => *sd,
-                ReferenceFrame::LocalWorldAligned | ReferenceFrame::Local => {
-                    let l = lin(sd) + ang(sd).cross(&p) + ang(s).cross(&p_dot);
-                    let a = ang(sd);
-                    if reference == ReferenceFrame::Local {
-                        // d/dt (Rᵀ x) = Rᵀ (ẋ − ω × x)
-                        let l0 = lin(s) + ang(s).cross(&p);
-                        let a0 = ang(s);
-                        spatial(
-                            &(rt * (l - omega.cross(&l0))),
-                            &(rt * (a - omega.cross(&a0))),
-                        )
-                    } else {
-                        spatial(&l, &a)
-                    }
+                ReferenceFrame::World => data.motion_subspace_dot[j],
+                ReferenceFrame::LocalWorldAligned => point_jacobian_column_dot(data, j, &p, &p_dot),
+                ReferenceFrame::Local => {
+                    // d/dt (Rᵀ x) = Rᵀ (ẋ − ω × x)
+                    let c = point_jacobian_column(data, j, &p);
+                    let cd = point_jacobian_column_dot(data, j, &p, &p_dot);
+                    spatial(
+                        &(rt * (lin(&cd) - omega.cross(&lin(&c)))),
+                        &(rt * (ang(&cd) - omega.cross(&ang(&c)))),
+                    )
                 }
             }
         };

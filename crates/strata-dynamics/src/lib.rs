@@ -45,7 +45,8 @@ pub mod urdf;
 pub use algorithms::{
     compute_all_terms, coriolis_matrix, crba, forward_dynamics, frame_jacobian, frame_jacobian_dot,
     frame_placement, frame_velocity, gravity_torque, kinetic_energy, mass_matrix_derivative,
-    potential_energy, rnea, update_kinematics, ReferenceFrame,
+    point_jacobian_column, point_jacobian_column_dot, potential_energy, rnea, update_kinematics,
+    ReferenceFrame,
 };
 pub use data::Data;
 pub use description::{
