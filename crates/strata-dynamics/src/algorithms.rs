@@ -24,6 +24,7 @@ use crate::spatial::{
     ang, cross_force, cross_motion, lin, spatial, CoriolisFactor, SpatialInertia, Transform,
 };
 use nalgebra::{Dyn, Matrix, StorageMut, Vector3, Vector6, U6};
+use strata_linalg::strided::{self, MatMut, MatRef};
 
 /// Frame in which a frame Jacobian is expressed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -311,25 +312,37 @@ pub fn forward_dynamics(
     crba(model, data);
     // Bias torques with zero acceleration: C q̇ + g.
     rnea_unchecked(model, data, None);
-    data.mass_cholesky.copy_from(&data.mass_matrix);
-    for i in 0..n {
-        data.qdd[i] = tau[i] - data.tau[i];
+    let chol = data.mass_cholesky.as_mut_slice();
+    chol.copy_from_slice(data.mass_matrix.as_slice());
+    for ((a, t), b) in data.qdd.iter_mut().zip(tau.iter()).zip(data.tau.iter()) {
+        *a = t - b;
     }
-    strata_linalg::cholesky_in_place(&mut data.mass_cholesky)
-        .and_then(|()| strata_linalg::cholesky_solve_in_place(&data.mass_cholesky, &mut data.qdd))
-        .map_err(|e| {
-            data.qdd.fill(0.0);
-            match e {
-                strata_linalg::LinalgError::NotPositiveDefinite { pivot } => {
-                    DynamicsError::SingularMassMatrix { pivot }
-                }
-                // Inputs were checked finite, so this is overflow of an ill-conditioned
-                // solve.
-                strata_linalg::LinalgError::NonFinite => DynamicsError::NonFinite { what: "qdd" },
-                // Shapes match by construction of `Data`; nothing else can fail.
-                _ => DynamicsError::SingularMassMatrix { pivot: n },
-            }
-        })
+    // The relative pivot threshold of `strata_linalg::cholesky`, on the contiguous kernels.
+    let max_diag = (0..n).map(|i| chol[i * (n + 1)].abs()).fold(0.0, f64::max);
+    let tol = n as f64 * strata_linalg::cholesky::CHOLESKY_TOL_FACTOR * max_diag;
+    let solved =
+        strided::cholesky_in_place(MatMut::from(&mut data.mass_cholesky), tol).and_then(|()| {
+            strided::cholesky_solve_in_place(
+                MatRef::from(&data.mass_cholesky),
+                MatMut::from(&mut data.qdd),
+            )
+        });
+    let result = match solved {
+        Err(strata_linalg::LinalgError::NotPositiveDefinite { pivot }) => {
+            Err(DynamicsError::SingularMassMatrix { pivot })
+        }
+        // Shapes match by construction of `Data`; nothing else can fail.
+        Err(_) => Err(DynamicsError::SingularMassMatrix { pivot: n }),
+        // Inputs were checked finite, so this is overflow of an ill-conditioned solve.
+        Ok(()) if !data.qdd.iter().all(|x| x.is_finite()) => {
+            Err(DynamicsError::NonFinite { what: "qdd" })
+        }
+        Ok(()) => Ok(()),
+    };
+    if result.is_err() {
+        data.qdd.fill(0.0);
+    }
+    result
 }
 
 /// Kinetic energy `½ q̇ᵀ M q̇` of the last kinematics update.

@@ -424,22 +424,22 @@ pub fn gemm(
     }
     match (op_a, op_b) {
         (Op::N, _) => {
-            // Rows in register blocks of 8, then 4, 2, 1.
+            // Rows in register blocks of 8, the remainder in one block of its exact
+            // height: small products (the common case in a control step) take one pass.
             let mut r0 = 0;
             while r0 + 8 <= m {
                 gemm_block::<8>(alpha, a, b, op_b, beta, &mut c, k, r0);
                 r0 += 8;
             }
-            if r0 + 4 <= m {
-                gemm_block::<4>(alpha, a, b, op_b, beta, &mut c, k, r0);
-                r0 += 4;
-            }
-            if r0 + 2 <= m {
-                gemm_block::<2>(alpha, a, b, op_b, beta, &mut c, k, r0);
-                r0 += 2;
-            }
-            if r0 < m {
-                gemm_block::<1>(alpha, a, b, op_b, beta, &mut c, k, r0);
+            match m - r0 {
+                1 => gemm_block::<1>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                2 => gemm_block::<2>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                3 => gemm_block::<3>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                4 => gemm_block::<4>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                5 => gemm_block::<5>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                6 => gemm_block::<6>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                7 => gemm_block::<7>(alpha, a, b, op_b, beta, &mut c, k, r0),
+                _ => {}
             }
         }
         (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, &mut c),
