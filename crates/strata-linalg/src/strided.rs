@@ -395,7 +395,6 @@ pub fn axpy2(a0: f64, x0: &[f64], a1: f64, x1: &[f64], y: &mut [f64]) {
 ///
 /// Errors: `DimensionMismatch` (then `c` is untouched). No allocation; the work is
 /// `m·n·k` multiply-adds in contiguous inner loops.
-#[inline]
 pub fn gemm(
     alpha: f64,
     a: MatRef<'_>,
@@ -422,6 +421,39 @@ pub fn gemm(
     if m == 0 || n == 0 {
         return Ok(());
     }
+    if n == 1 && op_b == Op::N {
+        // Matrix–vector products, the most frequent call in a control step: lean paths
+        // without the column-pair machinery.
+        let x = &b.data[..k];
+        let ld = c.ld;
+        let _ = ld;
+        match op_a {
+            Op::N => {
+                let mut r0 = 0;
+                while r0 + 8 <= m {
+                    gemv_block::<8>(alpha, a, x, beta, &mut c.data[r0..r0 + 8], r0);
+                    r0 += 8;
+                }
+                let y = &mut c.data[r0..m];
+                match m - r0 {
+                    1 => gemv_block::<1>(alpha, a, x, beta, y, r0),
+                    2 => gemv_block::<2>(alpha, a, x, beta, y, r0),
+                    3 => gemv_block::<3>(alpha, a, x, beta, y, r0),
+                    4 => gemv_block::<4>(alpha, a, x, beta, y, r0),
+                    5 => gemv_block::<5>(alpha, a, x, beta, y, r0),
+                    6 => gemv_block::<6>(alpha, a, x, beta, y, r0),
+                    7 => gemv_block::<7>(alpha, a, x, beta, y, r0),
+                    _ => {}
+                }
+            }
+            Op::T => {
+                for (i, yi) in c.data[..m].iter_mut().enumerate() {
+                    store(yi, alpha, dot(a.col(i), x), beta);
+                }
+            }
+        }
+        return Ok(());
+    }
     match (op_a, op_b) {
         (Op::N, _) => {
             // Rows in register blocks of 8, the remainder in one block of its exact
@@ -445,6 +477,30 @@ pub fn gemm(
         (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, &mut c),
     }
     Ok(())
+}
+
+/// Rows `r0..r0 + R` of `y = α a x + β y` (`y` holds exactly those rows).
+#[inline]
+fn gemv_block<const R: usize>(alpha: f64, a: MatRef<'_>, x: &[f64], beta: f64, y: &mut [f64], r0: usize) {
+    let mut acc = [0.0; R];
+    let mut off = r0;
+    for &xl in x {
+        let al: &[f64; R] = a.data[off..off + R].try_into().expect("block of R rows");
+        for t in 0..R {
+            acc[t] += al[t] * xl;
+        }
+        off += a.ld;
+    }
+    let y: &mut [f64; R] = y.try_into().expect("block of R rows");
+    if beta == 0.0 {
+        for t in 0..R {
+            y[t] = alpha * acc[t];
+        }
+    } else {
+        for t in 0..R {
+            y[t] = alpha * acc[t] + beta * y[t];
+        }
+    }
 }
 
 #[inline(always)]
