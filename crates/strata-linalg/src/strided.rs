@@ -481,7 +481,14 @@ pub fn gemm(
 
 /// Rows `r0..r0 + R` of `y = α a x + β y` (`y` holds exactly those rows).
 #[inline]
-fn gemv_block<const R: usize>(alpha: f64, a: MatRef<'_>, x: &[f64], beta: f64, y: &mut [f64], r0: usize) {
+fn gemv_block<const R: usize>(
+    alpha: f64,
+    a: MatRef<'_>,
+    x: &[f64],
+    beta: f64,
+    y: &mut [f64],
+    r0: usize,
+) {
     let mut acc = [0.0; R];
     let mut off = r0;
     for &xl in x {
@@ -775,31 +782,28 @@ pub fn cholesky_in_place(a: MatMut<'_>, tol: f64) -> Result<()> {
     ensure(a.ncols == n, "strided cholesky: matrix must be square")?;
     let ld = a.ld;
     for j in 0..n {
-        // Left-looking: column j minus the contributions of columns 0..j.
-        let mut d = a.data[j + j * ld];
+        // Left-looking: rows j.. of column j minus L[j, p] times rows j.. of column p,
+        // for every p < j; the first entry becomes the pivot a_jj − Σ_p L[j, p]².
+        let (head, tail) = a.data.split_at_mut(j * ld);
+        let colj = &mut tail[..n];
         for p in 0..j {
-            let l = a.data[j + p * ld];
-            d -= l * l;
+            let colp = &head[p * ld..p * ld + n];
+            let ljp = colp[j];
+            for (x, y) in colj[j..].iter_mut().zip(&colp[j..]) {
+                *x -= ljp * y;
+            }
         }
+        let d = colj[j];
         if d.is_nan() || d <= tol {
             return Err(LinalgError::NotPositiveDefinite { pivot: j });
         }
         let s = d.sqrt();
-        a.data[j + j * ld] = s;
-        for p in 0..j {
-            let ljp = a.data[j + p * ld];
-            let (head, tail) = a.data.split_at_mut(j * ld);
-            let src = &head[p * ld + j + 1..p * ld + n];
-            let dst = &mut tail[j + 1..n];
-            axpy(-ljp, src, dst);
-        }
+        colj[j] = s;
         let inv = 1.0 / s;
-        for x in &mut a.data[j * ld + j + 1..j * ld + n] {
+        for x in &mut colj[j + 1..] {
             *x *= inv;
         }
-        for i in 0..j {
-            a.data[i + j * ld] = 0.0;
-        }
+        colj[..j].fill(0.0);
     }
     Ok(())
 }
