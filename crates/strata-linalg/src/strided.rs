@@ -425,8 +425,6 @@ pub fn gemm(
         // Matrix–vector products, the most frequent call in a control step: lean paths
         // without the column-pair machinery.
         let x = &b.data[..k];
-        let ld = c.ld;
-        let _ = ld;
         match op_a {
             Op::N => {
                 let mut r0 = 0;
