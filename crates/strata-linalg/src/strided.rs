@@ -390,6 +390,23 @@ pub fn axpy2(a0: f64, x0: &[f64], a1: f64, x1: &[f64], y: &mut [f64]) {
     }
 }
 
+/// Calls `$kernel::<R>(args)` with the const block height `R = $h ∈ 1..=7` (nothing for
+/// 0): the rows left below the blocks of 8, in one block of their exact height.
+macro_rules! by_height {
+    ($h:expr, $kernel:ident($($arg:expr),*)) => {
+        match $h {
+            1 => $kernel::<1>($($arg),*),
+            2 => $kernel::<2>($($arg),*),
+            3 => $kernel::<3>($($arg),*),
+            4 => $kernel::<4>($($arg),*),
+            5 => $kernel::<5>($($arg),*),
+            6 => $kernel::<6>($($arg),*),
+            7 => $kernel::<7>($($arg),*),
+            _ => {}
+        }
+    };
+}
+
 /// `c ← α op(a) op(b) + β c` on strided blocks (the fast counterpart of
 /// [`blas::gemm`](crate::blas::gemm)). With `β = 0`, `c` is not read.
 ///
@@ -429,20 +446,10 @@ pub fn gemm(
             Op::N => {
                 let mut r0 = 0;
                 while r0 + 8 <= m {
-                    gemv_block::<8>(alpha, a, x, beta, &mut c.data[r0..r0 + 8], r0);
+                    gemv_block::<8>(alpha, a, x, beta, &mut c, r0);
                     r0 += 8;
                 }
-                let y = &mut c.data[r0..m];
-                match m - r0 {
-                    1 => gemv_block::<1>(alpha, a, x, beta, y, r0),
-                    2 => gemv_block::<2>(alpha, a, x, beta, y, r0),
-                    3 => gemv_block::<3>(alpha, a, x, beta, y, r0),
-                    4 => gemv_block::<4>(alpha, a, x, beta, y, r0),
-                    5 => gemv_block::<5>(alpha, a, x, beta, y, r0),
-                    6 => gemv_block::<6>(alpha, a, x, beta, y, r0),
-                    7 => gemv_block::<7>(alpha, a, x, beta, y, r0),
-                    _ => {}
-                }
+                by_height!(m - r0, gemv_block(alpha, a, x, beta, &mut c, r0));
             }
             Op::T => {
                 for (i, yi) in c.data[..m].iter_mut().enumerate() {
@@ -461,30 +468,21 @@ pub fn gemm(
                 gemm_block::<8>(alpha, a, b, op_b, beta, &mut c, k, r0);
                 r0 += 8;
             }
-            match m - r0 {
-                1 => gemm_block::<1>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                2 => gemm_block::<2>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                3 => gemm_block::<3>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                4 => gemm_block::<4>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                5 => gemm_block::<5>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                6 => gemm_block::<6>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                7 => gemm_block::<7>(alpha, a, b, op_b, beta, &mut c, k, r0),
-                _ => {}
-            }
+            by_height!(m - r0, gemm_block(alpha, a, b, op_b, beta, &mut c, k, r0));
         }
         (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, &mut c),
     }
     Ok(())
 }
 
-/// Rows `r0..r0 + R` of `y = α a x + β y` (`y` holds exactly those rows).
+/// Rows `r0..r0 + R` of the single column `c = α a x + β c`.
 #[inline]
 fn gemv_block<const R: usize>(
     alpha: f64,
     a: MatRef<'_>,
     x: &[f64],
     beta: f64,
-    y: &mut [f64],
+    c: &mut MatMut<'_>,
     r0: usize,
 ) {
     let mut acc = [0.0; R];
@@ -496,16 +494,7 @@ fn gemv_block<const R: usize>(
         }
         off += a.ld;
     }
-    let y: &mut [f64; R] = y.try_into().expect("block of R rows");
-    if beta == 0.0 {
-        for t in 0..R {
-            y[t] = alpha * acc[t];
-        }
-    } else {
-        for t in 0..R {
-            y[t] = alpha * acc[t] + beta * y[t];
-        }
-    }
+    store_block(c, r0, 0, alpha, beta, &acc);
 }
 
 #[inline(always)]
