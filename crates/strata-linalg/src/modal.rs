@@ -357,19 +357,27 @@ impl ModalDamping {
                 self.lam[j] = self.b[j + j * m];
             }
         }
+        let tracked = self.warm;
         self.warm = true;
         // Gains per mode 2ζ / sqrt(s_j), s floored; a clearly negative s is an error.
         let smax = self.lam.iter().copied().fold(0.0, f64::max);
-        if smax.is_nan() || smax <= 0.0 {
-            return Err(LinalgError::NotPositiveSemidefinite { index: 0 });
+        let negative = (0..m).find(|&j| self.lam[j] < -crate::eigen::PSD_REL_TOL * smax);
+        if smax.is_nan() || smax <= 0.0 || negative.is_some() {
+            // A warm start far from this Φ (a jump of the state, not a step of a smooth
+            // motion) leaves the tracked eigenvalues inaccurate, possibly negative: only a
+            // converged cold decomposition may declare Φ indefinite.
+            if tracked {
+                self.warm = false;
+                return self.design_inner(phi, zeta);
+            }
+            return Err(LinalgError::NotPositiveSemidefinite {
+                index: negative.unwrap_or(0),
+            });
         }
         let rs = self.r.as_slice();
         // T = R U diag(sqrt(2ζ / sqrt(s))), D = T Tᵀ (columns of T contiguous).
         for j in 0..m {
             let s = self.lam[j];
-            if s < -crate::eigen::PSD_REL_TOL * smax {
-                return Err(LinalgError::NotPositiveSemidefinite { index: j });
-            }
             let g = (2.0 * zeta / s.max(MODAL_FLOOR * smax).sqrt()).sqrt();
             let uj = &self.u[j * m..j * m + m];
             for i in 0..m {
@@ -550,6 +558,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A state jump (here: an unrelated, rank-deficient Φ after a warm start) must not
+    /// be reported as an indefinite Φ: the tracked eigenvalues are then inaccurate and
+    /// the design falls back to a cold decomposition. A truly indefinite Φ still fails.
+    #[test]
+    fn a_jump_after_a_warm_start_is_designed_cold() {
+        let m = 12;
+        let k = spd(m, 3, 1.0) * 100.0;
+        let mut tracking = ModalDamping::new(&k).unwrap();
+        let mut cold = ModalDamping::new(&k).unwrap();
+        let mut d = DMatrix::zeros(m, m);
+        tracking
+            .design(MatRef::from(&spd(m, 5, 0.5)), 0.7, MatMut::from(&mut d))
+            .unwrap();
+        // Φ2 = A Aᵀ with A of rank 9: three zero eigenvalues, others spread widely.
+        let a = spd(m, 17, 0.0).columns(0, 9).into_owned()
+            * DMatrix::from_fn(9, 9, |i, j| {
+                if i == j {
+                    10f64.powi(-(i as i32) / 2)
+                } else {
+                    0.0
+                }
+            });
+        let phi2 = &a * a.transpose();
+        let mut want = DMatrix::zeros(m, m);
+        cold.design(MatRef::from(&phi2), 0.7, MatMut::from(&mut want))
+            .unwrap();
+        tracking
+            .design(MatRef::from(&phi2), 0.7, MatMut::from(&mut d))
+            .unwrap();
+        assert!(
+            d.clone().cholesky().is_some(),
+            "D must be positive definite"
+        );
+        let err = (&d - &want).norm() / want.norm();
+        assert!(
+            err < 1e-6,
+            "jump design differs from the cold one by {err:e}"
+        );
+        let indefinite = &phi2 - DMatrix::identity(m, m) * 0.1;
+        assert!(tracking
+            .design(MatRef::from(&indefinite), 0.7, MatMut::from(&mut d))
+            .is_err());
     }
 
     #[test]
