@@ -730,6 +730,15 @@ impl Controller {
         &self.data
     }
 
+    /// Lower Cholesky factor `L` of the last evaluation's mass matrix (`M = L Lᵀ`; the
+    /// strict upper triangle is unspecified). With [`Controller::dynamics`] and
+    /// [`Hierarchy::coriolis_velocity`] it gives a simulator the plant's forward
+    /// dynamics at the same state, `q̈ = L⁻ᵀ L⁻¹ (τ − C q̇ − g)`, without a second pass
+    /// over the same model.
+    pub fn mass_matrix_factor(&self) -> &DMatrix<f64> {
+        &self.chol
+    }
+
     /// Residual damping torque of the last evaluation.
     pub fn residual_torque(&self) -> &DVector<f64> {
         &self.tau_res

@@ -23,6 +23,7 @@ use serde::Serialize;
 use std::time::Instant;
 use strata_control::{ControlError, Controller, ControllerKind};
 use strata_dynamics::{Data, DynamicsError, Model};
+use strata_linalg::strided::{self, MatMut, MatRef};
 
 /// Per-step rises of the audited energy below this (J) are integration noise: they do
 /// not open an active interval (they still count in `energy_generated`).
@@ -231,7 +232,16 @@ pub struct Run {
     pub summary: Summary,
 }
 
-/// The plant: its own model copy and workspace (independent of the controller's).
+/// The plant of eq. (1) on the scenario's model.
+///
+/// In [`Mode::Continuous`] every stage evaluates the controller at the stage state first,
+/// and the controller knows the model exactly (the paper's idealised system), so its
+/// rigid-body terms at that state are the plant's: [`Plant::accel_from_controller`]
+/// solves `M q̈ = τ + τ_ext − C q̇ − g` with the controller's factor of `M`, its `C q̇`
+/// and `g`, and frame loads use its kinematics, instead of a second pass over the same
+/// model (about a sixth of a stage). In [`Mode::Sampled`] the plant is integrated at
+/// states the controller never sees and runs its own pass ([`Plant::load`],
+/// [`Plant::accel`]).
 struct Plant<'a> {
     model: &'a Model,
     data: Data,
@@ -252,7 +262,7 @@ impl<'a> Plant<'a> {
         }
     }
 
-    /// Kinematics at `(q, q̇)` and `τ_ext(t)`; returns the port power `q̇ᵀτ_ext`.
+    /// Own kinematics at `(q, q̇)` and `τ_ext(t)`; returns the port power `q̇ᵀτ_ext`.
     fn load(
         &mut self,
         sc: &Scenario,
@@ -260,22 +270,37 @@ impl<'a> Plant<'a> {
         q: &DVector<f64>,
         qd: &DVector<f64>,
     ) -> SimResult<f64> {
-        let dy = |e| SimError::Dynamics { t, source: e };
-        strata_dynamics::update_kinematics(self.model, &mut self.data, q, qd).map_err(dy)?;
-        if sc.external.is_empty() {
-            self.tau_ext.fill(0.0);
-            return Ok(0.0);
-        }
-        external_torque(
-            &sc.external,
+        strata_dynamics::update_kinematics(self.model, &mut self.data, q, qd)
+            .map_err(|e| SimError::Dynamics { t, source: e })?;
+        load_external(
+            sc,
             self.model,
             &self.data,
             t,
+            qd,
             &mut self.jac,
             &mut self.tau_ext,
         )
-        .map_err(dy)?;
-        Ok(qd.dot(&self.tau_ext))
+    }
+
+    /// `τ_ext(t)` from the kinematics the controller computed at `(q, q̇)` (same model,
+    /// same state); returns the port power `q̇ᵀτ_ext`.
+    fn load_from_controller(
+        &mut self,
+        sc: &Scenario,
+        t: f64,
+        ctrl: &Controller,
+        qd: &DVector<f64>,
+    ) -> SimResult<f64> {
+        load_external(
+            sc,
+            self.model,
+            ctrl.dynamics(),
+            t,
+            qd,
+            &mut self.jac,
+            &mut self.tau_ext,
+        )
     }
 
     /// `q̈` for the kinematics of the last [`Plant::load`] and torque `τ + τ_ext`.
@@ -286,9 +311,64 @@ impl<'a> Plant<'a> {
             .map_err(|e| SimError::Dynamics { t, source: e })
     }
 
+    /// `q̈ = M⁻¹ (τ + τ_ext − C q̇ − g)` from the rigid-body terms of the controller's
+    /// last evaluation (at the state of the last [`Plant::load_from_controller`]).
+    fn accel_from_controller(
+        &mut self,
+        t: f64,
+        tau: &DVector<f64>,
+        ctrl: &Controller,
+    ) -> SimResult<()> {
+        let terms = ctrl.dynamics();
+        let cq = ctrl.hierarchy().coriolis_velocity();
+        let qdd = &mut self.data.qdd;
+        for (i, a) in qdd.iter_mut().enumerate() {
+            *a = tau[i] + self.tau_ext[i] - cq[i] - terms.gravity_torque[i];
+        }
+        let fail = |source| SimError::Dynamics { t, source };
+        let n = qdd.len();
+        // Shapes match by construction (one model); the solve cannot fail otherwise.
+        strided::cholesky_solve_in_place(
+            MatRef::from(ctrl.mass_matrix_factor()),
+            MatMut::from(&mut *qdd),
+        )
+        .map_err(|_| {
+            fail(DynamicsError::Dimension {
+                what: "mass matrix factor",
+                expected: n,
+                got: ctrl.mass_matrix_factor().nrows(),
+            })
+        })?;
+        // The controller checked its inputs finite: this is overflow of the solve.
+        if !qdd.iter().all(|x| x.is_finite()) {
+            return Err(fail(DynamicsError::NonFinite { what: "qdd" }));
+        }
+        Ok(())
+    }
+
+    /// Kinetic energy at the state of the last [`Plant::load`].
     fn kinetic(&self) -> f64 {
         strata_dynamics::kinetic_energy(self.model, &self.data)
     }
+}
+
+/// `τ_ext(t)` for the kinematics in `data` into `tau_ext`; returns `q̇ᵀτ_ext`.
+fn load_external(
+    sc: &Scenario,
+    model: &Model,
+    data: &Data,
+    t: f64,
+    qd: &DVector<f64>,
+    jac: &mut Matrix6xX<f64>,
+    tau_ext: &mut DVector<f64>,
+) -> SimResult<f64> {
+    if sc.external.is_empty() {
+        tau_ext.fill(0.0);
+        return Ok(0.0);
+    }
+    external_torque(&sc.external, model, data, t, jac, tau_ext)
+        .map_err(|e| SimError::Dynamics { t, source: e })?;
+    Ok(qd.dot(tau_ext))
 }
 
 /// Column indices of the log.
@@ -664,8 +744,8 @@ pub fn simulate(
                 qd.as_mut_slice().copy_from_slice(&ys[iqd..iqd + n]);
                 ctrl.read_state(&ys[is..is + ns]).map_err(ce(t))?;
                 tau.copy_from(ctrl.evaluate(q, qd).map_err(ce(t))?);
-                let power = plant.load(sc, t, q, qd)?;
-                plant.accel(t, &tau)?;
+                let power = plant.load_from_controller(sc, t, ctrl, qd)?;
+                plant.accel_from_controller(t, &tau, ctrl)?;
                 dy[iq..iq + n].copy_from_slice(&ys[iqd..iqd + n]);
                 dy[iqd..iqd + n].copy_from_slice(plant.data.qdd.as_slice());
                 ctrl.write_state_derivative(&mut dy[is..is + ns])
@@ -686,7 +766,7 @@ pub fn simulate(
                     rec.record(
                         t,
                         &ctrl,
-                        plant.kinetic(),
+                        strata_dynamics::kinetic_energy(&sc.model, ctrl.dynamics()),
                         &q,
                         &qd,
                         &plant.tau_ext,
@@ -734,12 +814,12 @@ pub fn simulate(
             q.as_mut_slice().copy_from_slice(&y[iq..iq + n]);
             qd.as_mut_slice().copy_from_slice(&y[iqd..iqd + n]);
             ctrl.evaluate(&q, &qd).map_err(ce(t))?;
-            plant.load(sc, t, &q, &qd)?;
+            plant.load_from_controller(sc, t, &ctrl, &qd)?;
             books.ext_work = y[iw];
             rec.record(
                 t,
                 &ctrl,
-                plant.kinetic(),
+                strata_dynamics::kinetic_energy(&sc.model, ctrl.dynamics()),
                 &q,
                 &qd,
                 &plant.tau_ext,
@@ -1006,4 +1086,51 @@ pub fn integrator_check(sc: &Scenario, energy: f64, duration: f64) -> SimResult<
         max_rel_error: worst / e0.max(1e-300),
         final_error: last,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::EMBEDDED;
+
+    /// The continuous-mode plant, fed by the controller's rigid-body terms, agrees with
+    /// the plant's own pass (kinematics, CRBA, RNEA, Cholesky) on every embedded scenario
+    /// (planar and iCub, frame pushes and a wall) at perturbed, moving states.
+    #[test]
+    fn plant_from_controller_terms_matches_own_pass() {
+        let mut worst: f64 = 0.0;
+        for (name, _) in EMBEDDED {
+            let sc = Scenario::embedded(name).unwrap().unwrap();
+            let n = sc.model.nv();
+            for kind in [ControllerKind::Classical, ControllerKind::LocalTanks] {
+                let mut ctrl =
+                    Controller::new(sc.model.clone(), sc.controller_config(kind)).unwrap();
+                let (mut own, mut shared) = (Plant::new(&sc.model), Plant::new(&sc.model));
+                for s in 0..8 {
+                    let t = sc.duration * s as f64 / 7.0;
+                    let wave = |j: usize, f: f64| (f * (j + 1) as f64 + s as f64).sin();
+                    let q = DVector::from_fn(n, |j, _| sc.q0[j] + 0.2 * wave(j, 1.3));
+                    let qd = DVector::from_fn(n, |j, _| 0.8 * wave(j, 0.7));
+                    let tau = match ctrl.evaluate(&q, &qd) {
+                        Ok(t) => t.clone(),
+                        Err(e) => panic!("{name} {kind:?} s={s}: {e}"),
+                    };
+                    let p_own = own.load(&sc, t, &q, &qd).unwrap();
+                    own.accel(t, &tau).unwrap();
+                    let p_shared = shared.load_from_controller(&sc, t, &ctrl, &qd).unwrap();
+                    shared.accel_from_controller(t, &tau, &ctrl).unwrap();
+                    let scale = own.data.qdd.norm().max(1.0);
+                    let err = (&own.data.qdd - &shared.data.qdd).norm() / scale;
+                    assert!(err < 1e-10, "{name} {kind:?} t = {t}: q̈ differs by {err:e}");
+                    assert!((&own.tau_ext - &shared.tau_ext).norm() <= 1e-12 * scale);
+                    assert!((p_own - p_shared).abs() <= 1e-12 * p_own.abs().max(1.0));
+                    let k_own = own.kinetic();
+                    let k_shared = strata_dynamics::kinetic_energy(&sc.model, ctrl.dynamics());
+                    assert!((k_own - k_shared).abs() <= 1e-12 * k_own.max(1.0));
+                    worst = worst.max(err);
+                }
+            }
+        }
+        eprintln!("worst relative q̈ difference: {worst:e}");
+    }
 }
