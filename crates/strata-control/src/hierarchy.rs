@@ -299,16 +299,17 @@ pub struct Hierarchy {
     s2: DMatrix<f64>,
     tmp_n: DVector<f64>,
     pm: DVector<f64>,
-    /// Stacked `y` (then `r`), the block matrix of the `v_i`, and the `n × L` products
-    /// of [`Hierarchy::velocities_and_coupling`].
+    /// Stacked `y` (then `r`), the stacked `v_i`, their block matrix `V` (batched
+    /// coupling only), and the `n × L` products of
+    /// [`Hierarchy::velocities_and_coupling`].
     y_all: DVector<f64>,
+    v_all: DVector<f64>,
     v_blk: DMatrix<f64>,
     qd_all: DMatrix<f64>,
     u_all: DMatrix<f64>,
     a_all: DMatrix<f64>,
     b_all: DMatrix<f64>,
     t_all: DMatrix<f64>,
-    r_full: DMatrix<f64>,
     /// Task forces `F_i` (column i) and the products of [`Hierarchy::project_forces`].
     f_all: DMatrix<f64>,
     s_all: DMatrix<f64>,
@@ -547,6 +548,37 @@ fn gather_unit(src: MatRef<'_>, cols: &[usize], mut dst: MatMut<'_>) {
 }
 
 /// `dst (n × m) = srcᵀ` for an `m × n` source.
+/// `out = A V` for `V` (`K × L`) block diagonal: column `i` of `out` (`n × L`) is
+/// `Σ_c v[c] a_c` over the columns `c` of block `i` of `a` (`n × K`, blocks at `offsets`),
+/// i.e. `A_i v_i`. (A dense product with the zero blocks of `V` would do `L` times the
+/// work; for the per-level shares `Z_iᵀ v_i` that is most of it.)
+fn block_diagonal_product(
+    a: MatRef<'_>,
+    offsets: &[(usize, usize)],
+    v: &[f64],
+    mut out: MatMut<'_>,
+) {
+    for (i, &(off, k)) in offsets.iter().enumerate() {
+        let col = out.col_mut(i);
+        col.fill(0.0);
+        for (c, &vc) in v.iter().enumerate().skip(off).take(k) {
+            strided::axpy(vc, a.col(c), col);
+        }
+    }
+}
+
+/// The diagonal blocks of `Aᵀ T`: `r[c] = a_c · t_i` for every column `c` of block `i` of
+/// `a` (`n × K`, blocks at `offsets`) and column `i` of `t` (`n × L`), i.e. `r_i = A_iᵀ t_i`
+/// stacked (the off-diagonal blocks are never needed).
+fn block_diagonal_dots(a: MatRef<'_>, offsets: &[(usize, usize)], t: MatRef<'_>, r: &mut [f64]) {
+    for (i, &(off, k)) in offsets.iter().enumerate() {
+        let ti = t.col(i);
+        for (c, rc) in r.iter_mut().enumerate().skip(off).take(k) {
+            *rc = strided::dot(a.col(c), ti);
+        }
+    }
+}
+
 fn transpose_into(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
     let (m, n) = src.shape();
     let (s, d) = (src.as_slice(), dst.as_mut_slice());
@@ -581,13 +613,13 @@ impl Hierarchy {
             tmp_n: DVector::zeros(n),
             pm: DVector::zeros(n),
             y_all: DVector::zeros(n),
+            v_all: DVector::zeros(n),
             v_blk: DMatrix::zeros(n, level_dims.len() + 1),
             qd_all: DMatrix::zeros(n, level_dims.len() + 1),
             u_all: DMatrix::zeros(n, level_dims.len() + 1),
             a_all: DMatrix::zeros(n, level_dims.len() + 1),
             b_all: DMatrix::zeros(n, level_dims.len() + 1),
             t_all: DMatrix::zeros(n, level_dims.len() + 1),
-            r_full: DMatrix::zeros(n, level_dims.len() + 1),
             f_all: DMatrix::zeros(cap, level_dims.len().max(1)),
             s_all: DMatrix::zeros(n, level_dims.len().max(1)),
             p_all: DMatrix::zeros(n, level_dims.len().max(1)),
@@ -626,8 +658,8 @@ impl Hierarchy {
     }
 
     /// The projected torques `τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i = M X_iᵀ Z_i J_iᵀ F_i` (5) of all
-    /// task levels at once: `S = [J_iᵀ F_i]`, `R = Zᵀ S` keeping level i's rows of column
-    /// i, then `M Xᵀ R` (column i is `τ_i^p`, see [`Hierarchy::projected`]).
+    /// task levels at once: `S = [J_iᵀ F_i]`, `r_i = Z_i s_i`, `T_i = X_iᵀ r_i`, then
+    /// `M T` (column i is `τ_i^p`, see [`Hierarchy::projected`]).
     pub(crate) fn project_forces(&mut self, m: &DMatrix<f64>) -> Result<()> {
         let n = self.n;
         let r = self.levels.len();
@@ -643,34 +675,21 @@ impl Hierarchy {
                 MatMut::from(&mut self.s_all.as_mut_slice()[i * n..i * n + n]),
             )?;
         }
+        // r_i = Z_i s_i (stacked), then T_i = X_iᵀ r_i.
         let kt: usize = self.levels.iter().map(|l| l.rank).sum();
-        gemm(
-            1.0,
+        let offsets = &self.stack.offsets[..r.min(self.stack.offsets.len())];
+        block_diagonal_dots(
             self.stack.zt_ref().left(kt),
-            Op::T,
+            offsets,
             MatRef::from(&self.s_all).left(r),
-            Op::N,
-            0.0,
-            MatMut::from(&mut self.r_full).block(0, 0, kt, r),
-        )?;
-        // Keep only level i's rows in column i (block diagonal).
-        let ldr = self.r_full.nrows();
-        let mut off = 0;
-        for (i, lvl) in self.levels.iter().enumerate() {
-            let col = &mut self.r_full.as_mut_slice()[i * ldr..i * ldr + kt];
-            col[..off].fill(0.0);
-            col[off + lvl.rank..].fill(0.0);
-            off += lvl.rank;
-        }
-        gemm(
-            1.0,
+            &mut self.y_all.as_mut_slice()[..kt],
+        );
+        block_diagonal_product(
             self.stack.xt_ref().left(kt),
-            Op::N,
-            MatRef::from(&self.r_full).block(0, 0, kt, r),
-            Op::N,
-            0.0,
+            offsets,
+            &self.y_all.as_slice()[..kt],
             MatMut::from(&mut self.t_all).left(r),
-        )?;
+        );
         gemm(
             1.0,
             MatRef::from(m),
@@ -793,7 +812,10 @@ impl Hierarchy {
             MatMut::from(&mut self.y_all.as_mut_slice()[..kk]),
         )?;
         // v_i per level; V (K × L) holds v_i in its rows of column i.
-        MatMut::from(&mut self.v_blk).block(0, 0, kk, nl).fill(0.0);
+        // (The block matrix V, v_i in its rows of column i, only for the batched coupling.)
+        if !per_level {
+            MatMut::from(&mut self.v_blk).block(0, 0, kk, nl).fill(0.0);
+        }
         let mut off = 0;
         for (i, lvl) in self
             .levels
@@ -808,31 +830,28 @@ impl Hierarchy {
             let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
             strided::cholesky_solve_in_place(l, MatMut::from(&mut *v))?;
             lvl.kinetic = 0.5 * strided::dot(v, y);
-            let ld = self.v_blk.nrows();
-            self.v_blk.as_mut_slice()[off + i * ld..off + i * ld + k].copy_from_slice(v);
+            if !per_level {
+                let ld = self.v_blk.nrows();
+                self.v_blk.as_mut_slice()[off + i * ld..off + i * ld + k].copy_from_slice(v);
+            }
+            self.v_all.as_mut_slice()[off..off + k].copy_from_slice(v);
             off += k;
         }
-        let vb = MatRef::from(&self.v_blk).block(0, 0, kk, nl);
-        // Q̇ = Zᵀ V (shares q̇_i), U = Żᵀ V (u_i).
-        gemm(
-            1.0,
+        // Q̇ = Zᵀ V (shares q̇_i = Z_iᵀ v_i), U = Żᵀ V (u_i = Ż_iᵀ v_i).
+        let offsets = &self.stack.offsets[..nl];
+        block_diagonal_product(
             self.stack.zt_ref(),
-            Op::N,
-            vb,
-            Op::N,
-            0.0,
+            offsets,
+            &self.v_all.as_slice()[..kk],
             MatMut::from(&mut self.qd_all).left(nl),
-        )?;
+        );
         if per_level {
-            gemm(
-                1.0,
+            block_diagonal_product(
                 self.stack.zdt_ref(),
-                Op::N,
-                vb,
-                Op::N,
-                0.0,
+                offsets,
+                &self.v_all.as_slice()[..kk],
                 MatMut::from(&mut self.u_all).left(nl),
-            )?;
+            );
         } else {
             self.coupling_velocities(minv, mdot, kk, nl)?;
         }
@@ -884,34 +903,25 @@ impl Hierarchy {
                 *ti = si - ai - bi;
             }
         }
-        // R = Zᵀ T (K × L); level i keeps its rows of column i: r_i = Z_i T_i.
-        gemm(
-            1.0,
+        // r_i = Z_i T_i (stacked).
+        block_diagonal_dots(
             self.stack.zt_ref(),
-            Op::T,
+            &self.stack.offsets[..nl],
             MatRef::from(&self.t_all).left(nl),
-            Op::N,
-            0.0,
-            MatMut::from(&mut self.r_full).block(0, 0, kk, nl),
-        )?;
-        let mut off = 0;
-        let ldr = self.r_full.nrows();
+            &mut self.y_all.as_mut_slice()[..kk],
+        );
         for (i, lvl) in self
             .levels
             .iter_mut()
             .chain(std::iter::once(&mut self.residual).filter(|_| residual_active))
             .enumerate()
         {
-            let k = lvl.rank;
             lvl.qd_share
                 .as_mut_slice()
                 .copy_from_slice(&self.qd_all.as_slice()[i * n..i * n + n]);
             lvl.u
                 .as_mut_slice()
                 .copy_from_slice(&self.u_all.as_slice()[i * n..i * n + n]);
-            let r = &self.r_full.as_slice()[off + i * ldr..off + i * ldr + k];
-            self.y_all.as_mut_slice()[off..off + k].copy_from_slice(r);
-            off += k;
         }
         // τ_μ = M Xᵀ r (stacked).
         gemm(
