@@ -288,8 +288,8 @@ fn ang(v: &Vector6<f64>) -> Vector3<f64> {
 
 /// Adjugate `P = adj(A)` of the leading `r × r` block of symmetric `a`, its time
 /// derivative along `ȧ`, and `det A`. Closed form for `r ≤ 3` (exact through
-/// singularities; `adj` is a polynomial of degree `r − 1 ≤ 2`, so its derivative is the
-/// polarisation `(adj(A + Ȧ) − adj(A − Ȧ))/2`); for `r > 3` via Cholesky (`det·A⁻¹`),
+/// singularities: the cofactors are products of two entries, differentiated by the
+/// product rule); for `r > 3` via Cholesky (`det·A⁻¹`),
 /// with zero adjugate where `A` is singular. `scratch` is an `r × r` buffer.
 fn adjugate_and_derivative(
     a: &SMatrix<f64, 6, 6>,
@@ -299,18 +299,6 @@ fn adjugate_and_derivative(
 ) -> (f64, SMatrix<f64, 6, 6>, SMatrix<f64, 6, 6>) {
     let mut p = SMatrix::<f64, 6, 6>::zeros();
     let mut pd = SMatrix::<f64, 6, 6>::zeros();
-    let adj3 = |m: &SMatrix<f64, 6, 6>| -> SMatrix<f64, 6, 6> {
-        let mut o = SMatrix::<f64, 6, 6>::zeros();
-        for i in 0..3 {
-            for j in 0..3 {
-                // cofactor C_ji
-                let (r0, r1) = ((j + 1) % 3, (j + 2) % 3);
-                let (c0, c1) = ((i + 1) % 3, (i + 2) % 3);
-                o[(i, j)] = m[(r0, c0)] * m[(r1, c1)] - m[(r0, c1)] * m[(r1, c0)];
-            }
-        }
-        o
-    };
     match r {
         1 => {
             p[(0, 0)] = 1.0;
@@ -328,8 +316,18 @@ fn adjugate_and_derivative(
             (a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)], p, pd)
         }
         3 => {
-            let p = adj3(a);
-            let pd = (adj3(&(a + adot)) - adj3(&(a - adot))) * 0.5;
+            // Cofactor C_ji = a_{r0 c0} a_{r1 c1} − a_{r0 c1} a_{r1 c0} and its product-rule
+            // derivative.
+            for i in 0..3 {
+                for j in 0..3 {
+                    let (r0, r1) = ((j + 1) % 3, (j + 2) % 3);
+                    let (c0, c1) = ((i + 1) % 3, (i + 2) % 3);
+                    p[(i, j)] = a[(r0, c0)] * a[(r1, c1)] - a[(r0, c1)] * a[(r1, c0)];
+                    pd[(i, j)] = adot[(r0, c0)] * a[(r1, c1)] + a[(r0, c0)] * adot[(r1, c1)]
+                        - adot[(r0, c1)] * a[(r1, c0)]
+                        - a[(r0, c1)] * adot[(r1, c0)];
+                }
+            }
             let det = (0..3).map(|j| a[(0, j)] * p[(j, 0)]).sum();
             (det, p, pd)
         }

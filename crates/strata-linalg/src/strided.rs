@@ -810,19 +810,22 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
         }
         return Ok(());
     }
+    // Multiplications by reciprocals rather than divisions: a reciprocal does not depend
+    // on the solution, so the processor computes it off the substitution's dependency
+    // chain (a division on the chain costs three to four multiplications' latency).
     for c in 0..b.ncols {
         let x = b.col_mut(c);
         // L y = b (column-oriented: subtract each solved entry times its column).
         for j in 0..n {
             let lj = l.col(j);
-            let v = x[j] / lj[j];
+            let v = x[j] * (1.0 / lj[j]);
             x[j] = v;
             axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
         }
         // Lᵀ x = y (row-oriented: dot with the column of L below the diagonal).
         for j in (0..n).rev() {
             let lj = l.col(j);
-            let v = (x[j] - dot(&lj[j + 1..], &x[j + 1..])) / lj[j];
+            let v = (x[j] - dot(&lj[j + 1..], &x[j + 1..])) * (1.0 / lj[j]);
             x[j] = v;
         }
     }
@@ -909,14 +912,15 @@ pub fn cholesky_inverse(l: MatRef<'_>, mut out: MatMut<'_>) -> Result<()> {
         out.data[0] = 1.0 / (l.data[0] * l.data[0]);
         return Ok(());
     }
-    // X = L⁻¹ (lower triangular): column c solves L x = e_c from row c on.
+    // X = L⁻¹ (lower triangular): column c solves L x = e_c from row c on (by
+    // reciprocals, off the dependency chain as in `cholesky_solve_in_place`).
     for c in 0..n {
         let x = out.col_mut(c);
         x.fill(0.0);
         x[c] = 1.0;
         for j in c..n {
             let lj = l.col(j);
-            let v = x[j] / lj[j];
+            let v = x[j] * (1.0 / lj[j]);
             x[j] = v;
             axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
         }
