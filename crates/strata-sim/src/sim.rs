@@ -1093,6 +1093,42 @@ mod tests {
     use super::*;
     use crate::scenario::EMBEDDED;
 
+    /// Every embedded scenario's controllers give a finite torque at random states far
+    /// from any trajectory (jumps between unrelated states, up to ±1.5 rad and ±6 rad/s
+    /// around `q0`), with warm starts carried from one state to the next.
+    #[test]
+    fn controllers_stay_finite_at_random_states() {
+        let mut seed: u64 = 12345;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for (name, _) in EMBEDDED {
+            let sc = Scenario::embedded(name).unwrap().unwrap();
+            let n = sc.model.nv();
+            for kind in [
+                ControllerKind::Classical,
+                ControllerKind::LocalTanks,
+                ControllerKind::GlobalTank,
+            ] {
+                let mut ctrl =
+                    Controller::new(sc.model.clone(), sc.controller_config(kind)).unwrap();
+                for amp in [0.1, 1.0, 3.0] {
+                    for _ in 0..100 {
+                        let q = DVector::from_fn(n, |j, _| sc.q0[j] + amp * rnd());
+                        let qd = DVector::from_fn(n, |_, _| 4.0 * amp * rnd());
+                        let tau = ctrl
+                            .step(&q, &qd)
+                            .unwrap_or_else(|e| panic!("{name} {kind:?} amp {amp}: {e}"));
+                        assert!(tau.iter().all(|x| x.is_finite()));
+                    }
+                }
+            }
+        }
+    }
+
     /// The continuous-mode plant, fed by the controller's rigid-body terms, agrees with
     /// the plant's own pass (kinematics, CRBA, RNEA, Cholesky) on every embedded scenario
     /// (planar and iCub, frame pushes and a wall) at perturbed, moving states.
