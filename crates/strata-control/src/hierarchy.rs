@@ -547,7 +547,6 @@ fn gather_unit(src: MatRef<'_>, cols: &[usize], mut dst: MatMut<'_>) {
     }
 }
 
-/// `dst (n × m) = srcᵀ` for an `m × n` source.
 /// `out = A V` for `V` (`K × L`) block diagonal: column `i` of `out` (`n × L`) is
 /// `Σ_c v[c] a_c` over the columns `c` of block `i` of `a` (`n × K`, blocks at `offsets`),
 /// i.e. `A_i v_i`. (A dense product with the zero blocks of `V` would do `L` times the
@@ -579,6 +578,7 @@ fn block_diagonal_dots(a: MatRef<'_>, offsets: &[(usize, usize)], t: MatRef<'_>,
     }
 }
 
+/// `dst (n × m) = srcᵀ` for an `m × n` source.
 fn transpose_into(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
     let (m, n) = src.shape();
     let (s, d) = (src.as_slice(), dst.as_mut_slice());
