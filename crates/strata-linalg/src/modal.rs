@@ -25,7 +25,10 @@
 //! serial chain of square roots (a sweep also rotates `C`, so each angle waits for the
 //! previous rotation). A second pass runs only when the warm start was far off
 //! (relative off-diagonal above [`REPASS_ABOVE`]), at most [`TRACKING_SWEEPS`] passes in
-//! all (configurable), so a control step has a fixed bound on its cost. When `B` changes
+//! all (configurable), so a control step has a fixed bound on its cost. A warm start
+//! farther off than [`COLD_ABOVE`] (a jump of the state, e.g. a restarted simulation) is
+//! designed by full Jacobi instead, as is one whose tracked eigenvalues come out clearly
+//! negative. When `B` changes
 //! by a relative `δ` per call the error settles at `O(δ²)` for well-separated modes;
 //! nearly equal modes (the two arms of a symmetric robot) are mixed less accurately, but
 //! `D` hardly depends on how such modes are split. Measured on a 17-DOF upper body moving
@@ -70,6 +73,11 @@ pub const TRACKING_SWEEPS: usize = 2;
 /// A warm design runs its second pass only when the warm start's relative off-diagonal
 /// `‖offdiag(UᵀBU)‖_F / ‖B‖_F` exceeds this (a large change since the last design).
 pub const REPASS_ABOVE: f64 = 1e-2;
+
+/// A warm start whose relative off-diagonal exceeds this is a jump of the state rather
+/// than a step of a motion: the design then runs full Jacobi (still bounded by
+/// [`JACOBI_MAX_SWEEPS`]) instead of tracking.
+pub const COLD_ABOVE: f64 = 0.1;
 
 /// Floor on the modal frequencies squared, relative to the largest (see the module doc).
 pub const MODAL_FLOOR: f64 = 1e-12;
@@ -319,10 +327,28 @@ impl ModalDamping {
             }
         }
         let tol = MODAL_TOL * fro;
-        if self.warm && self.warm_sweeps < JACOBI_MAX_SWEEPS {
+        // The warm start's off-diagonal; far from diagonal (above `COLD_ABOVE`) it is a
+        // jump of the state, not a step of a motion, and frozen-angle passes (accurate to
+        // second order in it) would leave `D` visibly off the design: a cold design then.
+        let off0 = if self.warm {
+            off_diagonal_norm(&self.b, m)
+        } else {
+            f64::INFINITY
+        };
+        let jump = self.warm && off0 > COLD_ABOVE * fro;
+        if jump {
+            // Exactly the design of a fresh (cold) instance.
+            self.b.copy_from_slice(&self.bm);
+            self.u.fill(0.0);
+            for i in 0..m {
+                self.u[i + i * m] = 1.0;
+            }
+        }
+        let tracking = self.warm && !jump && self.warm_sweeps < JACOBI_MAX_SWEEPS;
+        if tracking {
             // Tracking: one pass of rotations with angles all taken from this `UᵀBU`
             // (see the module doc), a second only when the warm start was far off.
-            let mut off = off_diagonal_norm(&self.b, m);
+            let mut off = off0;
             self.residual = if fro > 0.0 { off / fro } else { 0.0 };
             let mut passes = 0;
             for j in 0..m {
@@ -357,7 +383,7 @@ impl ModalDamping {
                 self.lam[j] = self.b[j + j * m];
             }
         }
-        let tracked = self.warm;
+        let tracked = tracking;
         self.warm = true;
         // Gains per mode 2ζ / sqrt(s_j), s floored; a clearly negative s is an error.
         let smax = self.lam.iter().copied().fold(0.0, f64::max);
@@ -597,6 +623,19 @@ mod tests {
         assert!(
             err < 1e-6,
             "jump design differs from the cold one by {err:e}"
+        );
+        // An unrelated positive definite Φ after a warm start: designed as if cold.
+        let phi3 = spd(m, 23, 0.3);
+        cold.reset();
+        cold.design(MatRef::from(&phi3), 0.7, MatMut::from(&mut want))
+            .unwrap();
+        tracking
+            .design(MatRef::from(&phi3), 0.7, MatMut::from(&mut d))
+            .unwrap();
+        let err = (&d - &want).norm() / want.norm();
+        assert!(
+            err < 1e-8,
+            "jump to a definite Φ: {err:e} from the cold design"
         );
         let indefinite = &phi2 - DMatrix::identity(m, m) * 0.1;
         assert!(tracking
