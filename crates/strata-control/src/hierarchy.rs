@@ -22,9 +22,11 @@
 //! rows `J_p = E_p`. If the levels together span fewer than `n` directions, a residual
 //! level built the same way takes the rest and is only damped.
 //!
-//! `N_i` is never formed for task levels: it is kept as `M⁻¹` minus the low-rank terms
-//! `Z_jᵀ X_j` (`X_j = Λ_j⁻¹ Z_j`) of the higher levels, so a level of dimension `m` costs
-//! `O(m n² + m n Σ_j k_j)` instead of `O(n³)`.
+//! With the batched coupling (below) `N_i` is never formed: it is kept as `M⁻¹` minus the
+//! low-rank terms `Z_jᵀ X_j` (`X_j = Λ_j⁻¹ Z_j`) of the higher levels, so a level of
+//! dimension `m` costs `O(m n² + m n Σ_j k_j)` instead of `O(n³)`. Where the per-level
+//! `Ż_i` are formed, `N_i` and `Ṅ_i` are kept explicitly (`O(n² (m + k))` per level,
+//! see `Projector`).
 //!
 //! # Derivatives
 //! `τ_μ = J̄ᵀ μ_off v` with `μ = Z (C Zᵀ + M Żᵀ)` needs `Ż` only through the coupling
@@ -33,7 +35,8 @@
 //! (pivot selections held), chosen by [`CouplingMethod`]:
 //!
 //! - **Per level:** `Ż_i = J̇_p N_i + J_p Ṅ_i`, `Ṅ_1 = −M⁻¹ Ṁ M⁻¹`,
-//!   `Ṅ_{i+1} = Ṅ_i − (Ż_iᵀ X_i + X_iᵀ Ż_i − X_iᵀ Λ̇_i X_i)`, `Λ̇_i = Ż_i J_pᵀ + Z_i J̇_pᵀ`.
+//!   `Ṅ_{i+1} = Ṅ_i − (Ż_iᵀ X_i + X_iᵀ Ż_i − X_iᵀ Λ̇_i X_i)`, `Λ̇_i = Ż_i J_pᵀ + Z_i J̇_pᵀ`,
+//!   with `N_i` and `Ṅ_i` formed explicitly.
 //! - **Batched, without any `Ż_i`:** stack the kept rows of all levels, `B = J_p`. Then
 //!   `B M⁻¹ Bᵀ = U Λ Uᵀ` (block LDL: `U` block unit lower triangular with
 //!   `U_ij = B_i X_jᵀ`, `Λ` block diagonal) and `Z = U⁻¹ A`, `A = B M⁻¹`. Differentiating,
@@ -294,9 +297,10 @@ pub struct Hierarchy {
     g_blk: DMatrix<f64>,
     p1: DMatrix<f64>,
     p2: DMatrix<f64>,
-    /// Small products with the higher levels' bases (`k_j × k`), two of them.
+    /// Small products with the higher levels' bases (`k_j × k`).
     s1: DMatrix<f64>,
-    s2: DMatrix<f64>,
+    /// Explicit `N_i`, `Ṅ_i` for the per-level `Ż_i`.
+    proj: Projector,
     tmp_n: DVector<f64>,
     pm: DVector<f64>,
     /// Stacked `y` (then `r`), the stacked `v_i`, their block matrix `V` (batched
@@ -343,8 +347,6 @@ struct Stack {
     /// `J̇_pᵀ`, `Ĵ_dᵀ` (batched coupling velocities).
     form_zdot: bool,
     batched: bool,
-    /// Block-diagonal `Λ̇` of the stacked levels (`K × K`; with `Ż` diagnostics only).
-    lamdot: DMatrix<f64>,
     k: usize,
 }
 
@@ -363,7 +365,6 @@ impl Stack {
             offsets: Vec::with_capacity(levels + 1),
             form_zdot: false,
             batched: false,
-            lamdot: DMatrix::zeros(n, n),
             k: 0,
         }
     }
@@ -375,9 +376,6 @@ impl Stack {
         self.offsets.clear();
         self.form_zdot = form_zdot;
         self.batched = batched;
-        if form_zdot {
-            self.lamdot.as_mut_slice().fill(0.0);
-        }
     }
 
     /// Appends a level.
@@ -395,14 +393,6 @@ impl Stack {
         }
         if self.form_zdot {
             self.zdt.as_mut_slice()[cols].copy_from_slice(&lvl.zdt.as_slice()[..k * n]);
-        }
-        if lvl.lamdot_valid {
-            let ld = lvl.lamdot.nrows();
-            for c in 0..k {
-                for r in 0..k {
-                    self.lamdot[(o + r, o + c)] = lvl.lamdot.as_slice()[r + c * ld];
-                }
-            }
         }
         self.k += k;
     }
@@ -439,10 +429,6 @@ impl Stack {
 
     fn jdhat_ref(&self) -> MatRef<'_> {
         MatRef::from(&self.jdhat).left(self.k)
-    }
-
-    fn lamdot_ref(&self) -> MatRef<'_> {
-        MatRef::from(&self.lamdot).block(0, 0, self.k, self.k)
     }
 }
 
@@ -499,13 +485,17 @@ fn pivoted_cholesky(
         for x in &mut ls[p * ldl + p + 1..p * ldl + d] {
             *x *= inv;
         }
+        rank += 1;
+        if rank == d.min(max_rank) {
+            // No further pivot: the trailing block is never read.
+            break;
+        }
         // Trailing update of the lower triangle, column by column.
         for c in p + 1..d {
             let lc = ls[c + p * ldl];
             let (head, tail) = ls.split_at_mut(c * ldl);
             strided::axpy(-lc, &head[p * ldl + c..p * ldl + d], &mut tail[c..d]);
         }
-        rank += 1;
     }
     // Leading rank × rank block as a proper lower factor.
     for c in 0..rank {
@@ -609,7 +599,7 @@ impl Hierarchy {
             p1: DMatrix::zeros(n, level_dims.len() + 1),
             p2: DMatrix::zeros(n, level_dims.len() + 1),
             s1: DMatrix::zeros(n, cap),
-            s2: DMatrix::zeros(n, cap),
+            proj: Projector::new(n),
             tmp_n: DVector::zeros(n),
             pm: DVector::zeros(n),
             y_all: DVector::zeros(n),
@@ -728,7 +718,6 @@ impl Hierarchy {
         let ctx = Context {
             minv: MatRef::from(minv),
             mdot: MatRef::from(mdot),
-            form_zdot,
             batched: !per_level,
             minv_scale: (0..n).map(|i| minv[(i, i)]).fold(0.0, f64::max),
             rank_tol: self.rank_tol,
@@ -736,6 +725,9 @@ impl Hierarchy {
         let mut remaining = n;
         let r = self.levels.len();
         self.stack.clear(form_zdot, !per_level);
+        if form_zdot {
+            self.proj.start(ctx.minv, ctx.mdot)?;
+        }
         for (idx, lvl) in self.levels.iter_mut().enumerate() {
             let kind = if idx + 1 == r && lvl.m >= remaining {
                 BasisKind::Remaining
@@ -749,7 +741,7 @@ impl Hierarchy {
                 &ctx,
                 remaining,
                 &mut self.s1,
-                &mut self.s2,
+                form_zdot.then_some(&mut self.proj),
             )?;
             self.stack.push(lvl);
             remaining -= lvl.rank;
@@ -763,7 +755,7 @@ impl Hierarchy {
                 &ctx,
                 remaining,
                 &mut self.s1,
-                &mut self.s2,
+                form_zdot.then_some(&mut self.proj),
             )?;
         } else {
             self.residual.rank = 0;
@@ -1129,16 +1121,118 @@ impl Hierarchy {
 struct Context<'a> {
     minv: MatRef<'a>,
     mdot: MatRef<'a>,
-    /// Whether to form the per-level `Ż_i` and `Λ̇_i`.
-    form_zdot: bool,
     /// Whether the batched coupling velocities need `Ĵ_d` and the stacked `J_p`, `J̇_p`.
     batched: bool,
     minv_scale: f64,
     rank_tol: f64,
 }
 
-/// Basis, `Λ`, `X`, `Ż` (and `Λ̇` if lower levels need it) of one level, given the
-/// stacked levels above it.
+/// The higher levels' projector `N_i = M⁻¹ − Σ_{j<i} Z_jᵀ X_j` and its time derivative
+/// `Ṅ_i`, formed explicitly (`n × n` each) whenever the per-level `Ż_i` are: then
+/// `Ż_iᵀ = Ṅ_i J_pᵀ + N_i J̇_pᵀ` and, after the level,
+/// `N_{i+1} = N_i − Z_iᵀ X_i`, `Ṅ_{i+1} = Ṅ_i − (B X_i + X_iᵀ Bᵀ)` with
+/// `B = Ż_iᵀ − ½ X_iᵀ Λ̇_i` (the module doc's recursion, `Ż_iᵀ X_i + X_iᵀ Ż_i −
+/// X_iᵀ Λ̇_i X_i`, as two rank-`k` products). A level then costs a handful of products of
+/// `n × n` by its own `k` columns, where the stacked form needed several products with
+/// all higher levels' bases (most of them matrix–vector sized for rank-one levels). In
+/// per-level mode the levels' `Wᵀ = N_i Jᵀ` and remaining-space bases use `N_i` as well.
+#[derive(Clone, Debug)]
+struct Projector {
+    n: DMatrix<f64>,
+    ndot: DMatrix<f64>,
+    /// `B` (`n × k`), and `Ṁ M⁻¹` at the start.
+    b: DMatrix<f64>,
+}
+
+impl Projector {
+    fn new(n: usize) -> Self {
+        Self {
+            n: DMatrix::zeros(n, n),
+            ndot: DMatrix::zeros(n, n),
+            b: DMatrix::zeros(n, n),
+        }
+    }
+
+    /// `N_1 = M⁻¹`, `Ṅ_1 = −M⁻¹ Ṁ M⁻¹`.
+    fn start(&mut self, minv: MatRef<'_>, mdot: MatRef<'_>) -> Result<()> {
+        MatMut::from(&mut self.n).copy_from(minv)?;
+        gemm(
+            1.0,
+            mdot,
+            Op::N,
+            minv,
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.b),
+        )?;
+        gemm(
+            -1.0,
+            minv,
+            Op::N,
+            MatRef::from(&self.b),
+            Op::N,
+            0.0,
+            MatMut::from(&mut self.ndot),
+        )
+        .map_err(Into::into)
+    }
+
+    /// Removes a level of rank `k` (`Zᵀ`, `Xᵀ`, `Żᵀ` and `Λ̇` of the level) from `N`, `Ṅ`.
+    fn remove(&mut self, lvl: &LevelDecoupling, k: usize) -> Result<()> {
+        let (zt, xt, zdt) = (
+            MatRef::from(&lvl.zt).left(k),
+            MatRef::from(&lvl.xt).left(k),
+            MatRef::from(&lvl.zdt).left(k),
+        );
+        let mut b = MatMut::from(&mut self.b).left(k);
+        b.copy_from(zdt)?;
+        if k == 1 {
+            strided::axpy(-0.5 * lvl.lamdot[(0, 0)], xt.col(0), b.col_mut(0));
+        } else {
+            let lamdot = MatRef::from(&lvl.lamdot).block(0, 0, k, k);
+            gemm(-0.5, xt, Op::N, lamdot, Op::N, 1.0, b)?;
+        }
+        let b = MatRef::from(&self.b).left(k);
+        // Column c: N_c −= Σ_l X_lc Z_l, Ṅ_c −= Σ_l (X_lc B_l + B_lc X_l) (rank-k
+        // updates as axpys: a product with a transposed k-row factor would go through
+        // the column-at-a-time kernel).
+        let n = self.n.nrows();
+        let (nm, ndm) = (self.n.as_mut_slice(), self.ndot.as_mut_slice());
+        for l in 0..k {
+            let (z, x, b) = (&zt.col(l)[..n], &xt.col(l)[..n], &b.col(l)[..n]);
+            for (c, (nc, ndc)) in nm
+                .chunks_exact_mut(n)
+                .zip(ndm.chunks_exact_mut(n))
+                .enumerate()
+            {
+                let (xc, bc) = (x[c], b[c]);
+                // Pairs of rows (packed multiply-adds), then the odd row.
+                let (nc2, ncr) = nc.as_chunks_mut::<2>();
+                let (ndc2, ndcr) = ndc.as_chunks_mut::<2>();
+                let (z2, zr) = z.as_chunks::<2>();
+                let (b2, br) = b.as_chunks::<2>();
+                let (x2, xr) = x.as_chunks::<2>();
+                for ((((p, q), zz), bb), xx) in nc2.iter_mut().zip(ndc2).zip(z2).zip(b2).zip(x2) {
+                    for t in 0..2 {
+                        p[t] -= xc * zz[t];
+                        q[t] -= xc * bb[t] + bc * xx[t];
+                    }
+                }
+                for ((((p, q), zz), bb), xx) in ncr.iter_mut().zip(ndcr).zip(zr).zip(br).zip(xr) {
+                    *p -= xc * zz;
+                    *q -= xc * bb + bc * xx;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Basis, `Λ`, `X` of one level given the stacked levels above it, and `Ż` (with `Λ̇`
+/// and the update of the explicit projector if lower levels need it) when `proj` is
+/// given. In per-level mode (`!ctx.batched`) the level's `Wᵀ` and remaining-space basis
+/// come from the explicit `N_i` of `proj`; otherwise from the stacked form.
+#[allow(clippy::too_many_arguments)]
 fn level_basis(
     lvl: &mut LevelDecoupling,
     prev: &Stack,
@@ -1146,7 +1240,7 @@ fn level_basis(
     ctx: &Context<'_>,
     remaining: usize,
     s1: &mut DMatrix<f64>,
-    s2: &mut DMatrix<f64>,
+    proj: Option<&mut Projector>,
 ) -> Result<()> {
     let n = ctx.minv.nrows();
     let m = lvl.m;
@@ -1172,7 +1266,9 @@ fn level_basis(
         lvl.is_selection = false;
         lvl.jdot_zero = true;
     }
-    if lvl.want_phi || kind == BasisKind::Projected {
+    // The explicit projector serves the level's own basis in per-level mode.
+    let explicit_basis = !ctx.batched && proj.is_some();
+    if lvl.want_phi || (kind == BasisKind::Projected && !explicit_basis) {
         // Aᵀ = M⁻¹ Jᵀ
         if lvl.is_selection {
             for (a, &col) in lvl.selection.iter().enumerate() {
@@ -1210,37 +1306,63 @@ fn level_basis(
         lvl.rank = 0;
         return Ok(());
     }
+    let kp = prev.k;
     let (d, tol) = match kind {
         BasisKind::Projected => {
-            // Wᵀ = N Jᵀ = M⁻¹ Jᵀ − Σ_j X_jᵀ (Z_j Jᵀ)
-            MatMut::from(&mut lvl.wt)
-                .left(m)
-                .copy_from(MatRef::from(&lvl.at))?;
-            let kp = prev.k;
-            if kp > 0 {
-                let p = MatMut::from(&mut *s1).block(0, 0, kp, m);
-                if lvl.is_selection {
-                    gather_unit(prev.zt_ref(), &lvl.selection[..m], p);
-                } else {
-                    gemm(
-                        1.0,
-                        prev.zt_ref(),
-                        Op::T,
-                        MatRef::from(&lvl.jt),
-                        Op::N,
-                        0.0,
-                        p,
-                    )?;
+            match proj.as_deref() {
+                Some(pj) if explicit_basis => {
+                    // Wᵀ = N Jᵀ, G = J N Jᵀ (gathers from N for a joint selection).
+                    if lvl.is_selection {
+                        for (a, &ca) in lvl.selection.iter().enumerate() {
+                            lvl.wt.as_mut_slice()[a * n..a * n + n]
+                                .copy_from_slice(pj.n.column(ca).as_slice());
+                            for (b, &cb) in lvl.selection.iter().enumerate() {
+                                lvl.g[(b, a)] = pj.n[(cb, ca)];
+                            }
+                        }
+                    } else {
+                        gemm(
+                            1.0,
+                            MatRef::from(&pj.n),
+                            Op::N,
+                            MatRef::from(&lvl.jt),
+                            Op::N,
+                            0.0,
+                            MatMut::from(&mut lvl.wt).left(m),
+                        )?;
+                    }
                 }
-                gemm(
-                    -1.0,
-                    prev.xt_ref(),
-                    Op::N,
-                    MatRef::from(&*s1).block(0, 0, kp, m),
-                    Op::N,
-                    1.0,
-                    MatMut::from(&mut lvl.wt).left(m),
-                )?;
+                _ => {
+                    // Wᵀ = N Jᵀ = M⁻¹ Jᵀ − Σ_j X_jᵀ (Z_j Jᵀ)
+                    MatMut::from(&mut lvl.wt)
+                        .left(m)
+                        .copy_from(MatRef::from(&lvl.at))?;
+                    if kp > 0 {
+                        let p = MatMut::from(&mut *s1).block(0, 0, kp, m);
+                        if lvl.is_selection {
+                            gather_unit(prev.zt_ref(), &lvl.selection[..m], p);
+                        } else {
+                            gemm(
+                                1.0,
+                                prev.zt_ref(),
+                                Op::T,
+                                MatRef::from(&lvl.jt),
+                                Op::N,
+                                0.0,
+                                p,
+                            )?;
+                        }
+                        gemm(
+                            -1.0,
+                            prev.xt_ref(),
+                            Op::N,
+                            MatRef::from(&*s1).block(0, 0, kp, m),
+                            Op::N,
+                            1.0,
+                            MatMut::from(&mut lvl.wt).left(m),
+                        )?;
+                    }
+                }
             }
             // G = W Jᵀ (= J N Jᵀ), exactly symmetric so round-off cannot make the
             // pivoting asymmetric. On the first level N = M⁻¹, so G is Φ if computed.
@@ -1248,7 +1370,7 @@ fn level_basis(
                 MatMut::from(&mut lvl.g)
                     .block(0, 0, m, m)
                     .copy_from(MatRef::from(&lvl.phi))?;
-            } else {
+            } else if !(explicit_basis && lvl.is_selection) {
                 strided::gemm_tn_symmetric(
                     1.0,
                     MatRef::from(&lvl.wt).left(m),
@@ -1268,19 +1390,24 @@ fn level_basis(
         }
         BasisKind::Remaining => (n, 1e-14 * ctx.minv_scale),
     };
-    let k = match kind {
-        BasisKind::Projected => {
+    let k = match (kind, proj.as_deref()) {
+        (BasisKind::Projected, _) => {
             pivoted_cholesky(&lvl.g, d, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm)
         }
         // Exactly `remaining` directions are left; the tolerance only guards against
-        // round-off.
-        BasisKind::Remaining => remaining_basis(lvl, prev, ctx, tol, remaining),
+        // round-off. The explicit N is its own Gram matrix (N M N = N), its columns the
+        // candidate rows.
+        (BasisKind::Remaining, Some(pj)) if explicit_basis => {
+            lvl.wt.as_mut_slice()[..n * n].copy_from_slice(pj.n.as_slice());
+            pivoted_cholesky(&pj.n, n, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm)
+        }
+        (BasisKind::Remaining, _) => remaining_basis(lvl, prev, ctx, tol, remaining),
     };
     lvl.rank = k;
     if k == 0 {
         return Ok(());
     }
-    // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ, and (M⁻¹ J_pᵀ) into Xᵀ's storage for now.
+    // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ.
     let unit_rows = kind == BasisKind::Remaining || lvl.is_selection;
     let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
     for row in 0..k {
@@ -1291,10 +1418,9 @@ fn level_basis(
         };
         let (zt, wt) = (lvl.zt.as_mut_slice(), lvl.wt.as_slice());
         zt[row * n..row * n + n].copy_from_slice(&wt[p * n..p * n + n]);
-        let (jpt, jpdt, apt) = (
+        let (jpt, jpdt) = (
             &mut lvl.jpt.as_mut_slice()[row * n..row * n + n],
             &mut lvl.jpdt.as_mut_slice()[row * n..row * n + n],
-            &mut lvl.xt.as_mut_slice()[row * n..row * n + n],
         );
         match kind {
             BasisKind::Projected => {
@@ -1302,12 +1428,10 @@ fn level_basis(
                 if !jpdot_zero {
                     jpdt.copy_from_slice(&lvl.jdt.as_slice()[p * n..p * n + n]);
                 }
-                apt.copy_from_slice(&lvl.at.as_slice()[p * n..p * n + n]);
             }
             BasisKind::Remaining => {
                 jpt.fill(0.0);
                 jpt[p] = 1.0;
-                apt.copy_from_slice(ctx.minv.col(p));
             }
         }
     }
@@ -1316,38 +1440,7 @@ fn level_basis(
         MatRef::from(&lvl.jpdt).left(k),
     );
     lvl.jpd_zero = jpdot_zero;
-    let kp = prev.k;
-    let form_zdot = ctx.form_zdot;
-    if form_zdot {
-        // Diagnostic Ż (the control step does not need it, see `coupling_velocities`):
-        // Żᵀ = M⁻¹ (J̇_pᵀ − Ṁ M⁻¹ J_pᵀ) − Σ_j [X_jᵀ (Z_j J̇_pᵀ + Ż_j J_pᵀ − Λ̇_j Q_j) + Ż_jᵀ Q_j],
-        // Q_j = X_j J_pᵀ.
-        gemm(
-            -1.0,
-            ctx.mdot,
-            Op::N,
-            MatRef::from(&lvl.xt).left(k),
-            Op::N,
-            0.0,
-            MatMut::from(&mut lvl.tmp).left(k),
-        )?;
-        if !jpdot_zero {
-            let t = lvl.tmp.as_mut_slice();
-            for (ti, ji) in t[..k * n].iter_mut().zip(&lvl.jpdt.as_slice()[..k * n]) {
-                *ti += ji;
-            }
-        }
-        gemm(
-            1.0,
-            ctx.minv,
-            Op::N,
-            MatRef::from(&lvl.tmp).left(k),
-            Op::N,
-            0.0,
-            MatMut::from(&mut lvl.zdt).left(k),
-        )?;
-    }
-    if kp > 0 {
+    if kp > 0 && ctx.batched {
         // Q = X_{<i} J_pᵀ: the level's column block of Uᵀ.
         let q = MatMut::from(&mut lvl.uq).block(0, 0, kp, k);
         if unit_rows {
@@ -1371,23 +1464,6 @@ fn level_basis(
             gemm(-1.0, prev.jdhat_ref(), Op::N, q, Op::N, 1.0, jd)?;
         }
     }
-    if form_zdot && kp > 0 {
-        let q = MatRef::from(&lvl.uq).block(0, 0, kp, k);
-        let mut r = MatMut::from(&mut *s2).block(0, 0, kp, k);
-        if unit_rows {
-            gather_unit(prev.zdt_ref(), &lvl.unit_cols[..k], r.reborrow());
-        } else {
-            gemm(1.0, prev.zdt_ref(), Op::T, jpt, Op::N, 0.0, r.reborrow())?;
-        }
-        if !jpdot_zero {
-            gemm(1.0, prev.zt_ref(), Op::T, jpdt, Op::N, 1.0, r.reborrow())?;
-        }
-        gemm(-1.0, prev.lamdot_ref(), Op::N, q, Op::N, 1.0, r)?;
-        let mut zdt = MatMut::from(&mut lvl.zdt).left(k);
-        gemm(-1.0, prev.zdt_ref(), Op::N, q, Op::N, 1.0, zdt.reborrow())?;
-        let r = MatRef::from(&*s2).block(0, 0, kp, k);
-        gemm(-1.0, prev.xt_ref(), Op::N, r, Op::N, 1.0, zdt)?;
-    }
     // Xᵀ = Zᵀ Λ⁻¹ = Zᵀ L⁻ᵀ L⁻¹ (triangular solves, no inverse).
     MatMut::from(&mut lvl.xt)
         .left(k)
@@ -1396,8 +1472,32 @@ fn level_basis(
         MatRef::from(&lvl.lam_chol).block(0, 0, k, k),
         MatMut::from(&mut lvl.xt).left(k),
     )?;
-    if form_zdot && k < remaining {
-        // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, needed by the lower levels' Ż.
+    let Some(pj) = proj else {
+        return Ok(());
+    };
+    // Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ (gathers of Ṅ for unit rows).
+    if unit_rows {
+        for (row, &c) in lvl.unit_cols[..k].iter().enumerate() {
+            lvl.zdt.as_mut_slice()[row * n..row * n + n]
+                .copy_from_slice(pj.ndot.column(c).as_slice());
+        }
+    } else {
+        let mut zdt = MatMut::from(&mut lvl.zdt).left(k);
+        gemm(
+            1.0,
+            MatRef::from(&pj.ndot),
+            Op::N,
+            jpt,
+            Op::N,
+            0.0,
+            zdt.reborrow(),
+        )?;
+        if !jpdot_zero {
+            gemm(1.0, MatRef::from(&pj.n), Op::N, jpdt, Op::N, 1.0, zdt)?;
+        }
+    }
+    if k < remaining {
+        // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, then the lower levels' N and Ṅ.
         let mut ld = MatMut::from(&mut lvl.lamdot).block(0, 0, k, k);
         let (zt, zdt) = (
             MatRef::from(&lvl.zt).left(k),
@@ -1413,6 +1513,7 @@ fn level_basis(
         }
         symmetrize(ld);
         lvl.lamdot_valid = true;
+        pj.remove(lvl, k)?;
     }
     Ok(())
 }
