@@ -1090,12 +1090,26 @@ impl Controller {
         // Uniform, workless scaling of τ_μ near algorithmic singularities (see
         // ControllerConfig::coupling_limit).
         {
-            let m_norm =
-                strided::dot(data.mass_matrix.as_slice(), data.mass_matrix.as_slice()).sqrt();
-            let cq = self.hierarchy.coriolis_velocity().norm();
-            let bound = self.coupling_limit * (cq + 1e-6 * m_norm);
-            let t = self.hierarchy.tau_mu().norm();
-            self.coupling_scale = if t > bound { bound / t } else { 1.0 };
+            let (tau_mu, cqv) = (
+                self.hierarchy.tau_mu().as_slice(),
+                self.hierarchy.coriolis_velocity().as_slice(),
+            );
+            let (t2, cq2) = (strided::dot(tau_mu, tau_mu), strided::dot(cqv, cqv));
+            let limit = self.coupling_limit;
+            // The common case, ‖τ_μ‖ ≤ limit·‖C q̇‖ ≤ bound, without square roots.
+            self.coupling_scale = if t2 <= limit * limit * cq2 {
+                1.0
+            } else {
+                let m_norm =
+                    strided::dot(data.mass_matrix.as_slice(), data.mass_matrix.as_slice()).sqrt();
+                let bound = limit * (cq2.sqrt() + 1e-6 * m_norm);
+                let t = t2.sqrt();
+                if t > bound {
+                    bound / t
+                } else {
+                    1.0
+                }
+            };
             self.tau
                 .axpy(self.coupling_scale, self.hierarchy.tau_mu(), 1.0);
         }
