@@ -412,7 +412,49 @@ macro_rules! by_height {
 ///
 /// Errors: `DimensionMismatch` (then `c` is untouched). No allocation; the work is
 /// `m·n·k` multiply-adds in contiguous inner loops.
+#[inline]
 pub fn gemm(
+    alpha: f64,
+    a: MatRef<'_>,
+    op_a: Op,
+    b: MatRef<'_>,
+    op_b: Op,
+    beta: f64,
+    c: MatMut<'_>,
+) -> Result<()> {
+    // A single output entry (the products of one-dimensional task levels: `K e`, `D ẋ`,
+    // `J q̇` for a scalar task) at the call site: a call into the blocked kernel costs
+    // several times such a dot product.
+    if c.nrows == 1 && c.ncols == 1 {
+        let k = match op_a {
+            Op::N => a.ncols,
+            Op::T => a.nrows,
+        };
+        let kb = match op_b {
+            Op::N => b.nrows,
+            Op::T => b.ncols,
+        };
+        if k == kb && k <= 8 {
+            // Entry l of op(a)'s single row and of op(b)'s single column.
+            let (sa, sb) = (
+                if op_a == Op::N { a.ld } else { 1 },
+                if op_b == Op::N { 1 } else { b.ld },
+            );
+            let mut acc = 0.0;
+            for l in 0..k {
+                acc += a.data[l * sa] * b.data[l * sb];
+            }
+            let c = c.data;
+            store(&mut c[0], alpha, acc, beta);
+            return Ok(());
+        }
+    }
+    gemm_blocked(alpha, a, op_a, b, op_b, beta, c)
+}
+
+/// [`gemm`] beyond a single entry.
+#[inline(never)]
+fn gemm_blocked(
     alpha: f64,
     a: MatRef<'_>,
     op_a: Op,
