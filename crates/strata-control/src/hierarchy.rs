@@ -549,8 +549,15 @@ fn block_diagonal_product(
 ) {
     for (i, &(off, k)) in offsets.iter().enumerate() {
         let col = out.col_mut(i);
-        col.fill(0.0);
-        for (c, &vc) in v.iter().enumerate().skip(off).take(k) {
+        if k == 0 {
+            col.fill(0.0);
+            continue;
+        }
+        // The first column scaled, then the others added (no zero fill).
+        for (o, &x) in col.iter_mut().zip(a.col(off)) {
+            *o = v[off] * x;
+        }
+        for (c, &vc) in v.iter().enumerate().skip(off + 1).take(k - 1) {
             strided::axpy(vc, a.col(c), col);
         }
     }
