@@ -383,16 +383,15 @@ impl ModalDamping {
                 self.lam[j] = self.b[j + j * m];
             }
         }
-        let tracked = tracking;
         self.warm = true;
         // Gains per mode 2ζ / sqrt(s_j), s floored; a clearly negative s is an error.
         let smax = self.lam.iter().copied().fold(0.0, f64::max);
         let negative = (0..m).find(|&j| self.lam[j] < -crate::eigen::PSD_REL_TOL * smax);
         if smax.is_nan() || smax <= 0.0 || negative.is_some() {
-            // A warm start far from this Φ (a jump of the state, not a step of a smooth
-            // motion) leaves the tracked eigenvalues inaccurate, possibly negative: only a
-            // converged cold decomposition may declare Φ indefinite.
-            if tracked {
+            // Tracked estimates of nearly zero eigenvalues can come out negative (see
+            // `negative_tracked_eigenvalues_are_redesigned_cold`): only a converged cold
+            // decomposition may declare Φ indefinite.
+            if tracking {
                 self.warm = false;
                 return self.design_inner(phi, zeta);
             }
@@ -586,9 +585,10 @@ mod tests {
         }
     }
 
-    /// A state jump (here: an unrelated, rank-deficient Φ after a warm start) must not
-    /// be reported as an indefinite Φ: the tracked eigenvalues are then inaccurate and
-    /// the design falls back to a cold decomposition. A truly indefinite Φ still fails.
+    /// A state jump (an unrelated Φ after a warm start: rank-deficient, then positive
+    /// definite) is designed exactly as by a fresh instance, not tracked (tracking left
+    /// `D` 36 % off for the definite one) and not reported indefinite. A truly
+    /// indefinite Φ still fails.
     #[test]
     fn a_jump_after_a_warm_start_is_designed_cold() {
         let m = 12;
@@ -641,6 +641,34 @@ mod tests {
         assert!(tracking
             .design(MatRef::from(&indefinite), 0.7, MatMut::from(&mut d))
             .is_err());
+    }
+
+    /// Within `COLD_ABOVE` the design tracks, and the second-order estimates of nearly
+    /// zero eigenvalues can still come out clearly negative: from the warm start `U = I`
+    /// (`Φ1 = diag(1, 0, 0)`), `Φ2 = v vᵀ` with `v = (1, ε, ε)`, `ε = 0.004`, is PSD of
+    /// rank one; its off-diagonal, about `2ε` of `‖Φ2‖`, is below `REPASS_ABOVE` (one
+    /// frozen-angle pass), and with the 45° angle of the degenerate pair (2, 3) the pass
+    /// estimates an eigenvalue near `−ε²`. That must send the design cold, not report
+    /// `Φ2` indefinite (it did without the fallback).
+    #[test]
+    fn negative_tracked_eigenvalues_are_redesigned_cold() {
+        let k = DMatrix::from_diagonal_element(3, 3, 100.0);
+        let mut tracking = ModalDamping::new(&k).unwrap();
+        let mut cold = ModalDamping::new(&k).unwrap();
+        let (mut d, mut want) = (DMatrix::zeros(3, 3), DMatrix::zeros(3, 3));
+        let phi1 = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 0.0, 0.0]));
+        tracking
+            .design(MatRef::from(&phi1), 0.7, MatMut::from(&mut d))
+            .unwrap();
+        let v = nalgebra::DVector::from_vec(vec![1.0, 0.004, 0.004]);
+        let phi2 = &v * v.transpose();
+        tracking
+            .design(MatRef::from(&phi2), 0.7, MatMut::from(&mut d))
+            .unwrap();
+        cold.design(MatRef::from(&phi2), 0.7, MatMut::from(&mut want))
+            .unwrap();
+        let err = (&d - &want).norm() / want.norm();
+        assert!(err < 1e-8, "redesign differs from the cold one by {err:e}");
     }
 
     #[test]
