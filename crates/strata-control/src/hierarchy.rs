@@ -138,7 +138,6 @@ pub struct LevelDecoupling {
     /// Cholesky factor of `Λ_i` and `Λ̇_i` (leading `rank × rank`).
     lam_chol: DMatrix<f64>,
     lamdot: DMatrix<f64>,
-    lamdot_valid: bool,
     tmp: DMatrix<f64>,
     /// Whether the controller wants `Φ_i = J_i M⁻¹ J_iᵀ` (for a damping design).
     pub(crate) want_phi: bool,
@@ -185,7 +184,6 @@ impl LevelDecoupling {
             u: DVector::zeros(n),
             lam_chol: DMatrix::zeros(cap, cap),
             lamdot: DMatrix::zeros(cap, cap),
-            lamdot_valid: false,
             tmp: DMatrix::zeros(n, cap),
             want_phi: false,
             phi: DMatrix::zeros(m, m),
@@ -343,8 +341,8 @@ struct Stack {
     jd_any: bool,
     /// Column offset and rank of every stacked level (`Uᵀ` blocks in the levels).
     offsets: Vec<(usize, usize)>,
-    /// What this step stacks besides `Zᵀ`, `Xᵀ`: `Żᵀ`, `Λ̇` (per-level `Ż`) and `J_pᵀ`,
-    /// `J̇_pᵀ`, `Ĵ_dᵀ` (batched coupling velocities).
+    /// What this step stacks besides `Zᵀ`, `Xᵀ`: `Żᵀ` (per-level `Ż`) and `J_pᵀ`, `J̇_pᵀ`,
+    /// `Ĵ_dᵀ` (batched coupling velocities).
     form_zdot: bool,
     batched: bool,
     k: usize,
@@ -810,8 +808,8 @@ impl Hierarchy {
             0.0,
             MatMut::from(&mut self.y_all.as_mut_slice()[..kk]),
         )?;
-        // v_i per level; V (K × L) holds v_i in its rows of column i.
-        // (The block matrix V, v_i in its rows of column i, only for the batched coupling.)
+        // v_i per level, stacked; the batched coupling also needs them as the block
+        // matrix V (K × L), v_i in its rows of column i.
         if !per_level {
             MatMut::from(&mut self.v_blk).block(0, 0, kk, nl).fill(0.0);
         }
@@ -1193,6 +1191,7 @@ impl Projector {
         );
         let mut b = MatMut::from(&mut self.b).left(k);
         b.copy_from(zdt)?;
+        // (Rank one, the common case: `Λ̇` is a scalar.)
         if k == 1 {
             strided::axpy(-0.5 * lvl.lamdot[(0, 0)], xt.col(0), b.col_mut(0));
         } else {
@@ -1200,9 +1199,9 @@ impl Projector {
             gemm(-0.5, xt, Op::N, lamdot, Op::N, 1.0, b)?;
         }
         let b = MatRef::from(&self.b).left(k);
-        // Column c: N_c −= Σ_l X_lc Z_l, Ṅ_c −= Σ_l (X_lc B_l + B_lc X_l) (rank-k
-        // updates as axpys: a product with a transposed k-row factor would go through
-        // the column-at-a-time kernel).
+        // Column c: N_c −= Σ_l X_lc Z_l, Ṅ_c −= Σ_l (X_lc B_l + B_lc X_l), written out in
+        // pairs of rows (a product with the transposed `k`-row factor would go through the
+        // product kernel's column-at-a-time path, several times slower here).
         let n = self.n.nrows();
         let (nm, ndm) = (self.n.as_mut_slice(), self.ndot.as_mut_slice());
         for l in 0..k {
@@ -1252,7 +1251,6 @@ fn level_basis(
     let n = ctx.minv.nrows();
     let m = lvl.m;
     lvl.basis = kind;
-    lvl.lamdot_valid = false;
     let unchanged = lvl.derived_valid
         && lvl.j.as_slice() == lvl.j_prev.as_slice()
         && lvl.jdot.as_slice() == lvl.jdot_prev.as_slice();
@@ -1519,7 +1517,6 @@ fn level_basis(
             gemm(1.0, zt, Op::T, jpdt, Op::N, 1.0, ld.reborrow())?;
         }
         symmetrize(ld);
-        lvl.lamdot_valid = true;
         pj.remove(lvl, k)?;
     }
     Ok(())

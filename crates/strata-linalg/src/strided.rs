@@ -434,6 +434,7 @@ pub fn gemm(
             Op::N => b.nrows,
             Op::T => b.ncols,
         };
+        // (Longer sums go to the kernels, whose split accumulators shorten the chain.)
         if k == kb && k <= 8 {
             // Entry l of op(a)'s single row and of op(b)'s single column.
             let (sa, sb) = (

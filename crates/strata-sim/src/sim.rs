@@ -239,7 +239,7 @@ pub struct Run {
 /// rigid-body terms at that state are the plant's: [`Plant::accel_from_controller`]
 /// solves `M q̈ = τ + τ_ext − C q̇ − g` with the controller's factor of `M`, its `C q̇`
 /// and `g`, and frame loads use its kinematics, instead of a second pass over the same
-/// model (about a sixth of a stage). In [`Mode::Sampled`] the plant is integrated at
+/// model (13 % of a stage's instructions on `paper-sim`). In [`Mode::Sampled`] the plant is integrated at
 /// states the controller never sees and runs its own pass ([`Plant::load`],
 /// [`Plant::accel`]).
 struct Plant<'a> {
@@ -1135,6 +1135,7 @@ mod tests {
     #[test]
     fn plant_from_controller_terms_matches_own_pass() {
         let mut worst: f64 = 0.0;
+        let mut loaded = 0;
         for (name, _) in EMBEDDED {
             let sc = Scenario::embedded(name).unwrap().unwrap();
             let n = sc.model.nv();
@@ -1158,7 +1159,9 @@ mod tests {
                     let scale = own.data.qdd.norm().max(1.0);
                     let err = (&own.data.qdd - &shared.data.qdd).norm() / scale;
                     assert!(err < 1e-10, "{name} {kind:?} t = {t}: q̈ differs by {err:e}");
-                    assert!((&own.tau_ext - &shared.tau_ext).norm() <= 1e-12 * scale);
+                    let ext = own.tau_ext.norm();
+                    loaded += usize::from(ext > 0.0);
+                    assert!((&own.tau_ext - &shared.tau_ext).norm() <= 1e-12 * ext.max(1.0));
                     assert!((p_own - p_shared).abs() <= 1e-12 * p_own.abs().max(1.0));
                     let k_own = own.kinetic();
                     let k_shared = strata_dynamics::kinetic_energy(&sc.model, ctrl.dynamics());
@@ -1167,6 +1170,10 @@ mod tests {
                 }
             }
         }
-        eprintln!("worst relative q̈ difference: {worst:e}");
+        eprintln!("worst relative q̈ difference: {worst:e}; {loaded} states under load");
+        assert!(
+            loaded > 0,
+            "no state had an external load: τ_ext went unchecked"
+        );
     }
 }
