@@ -446,6 +446,23 @@ fn pivoted_cholesky(
 ) -> usize {
     let (ldg, ldl) = (g.nrows(), l.nrows());
     let (gs, ls) = (g.as_slice(), l.as_mut_slice());
+    if d.min(max_rank) == 1 {
+        // One pivot (a one-dimensional task, or one direction left): the largest
+        // diagonal entry, without copying the block.
+        let mut best = 0;
+        for i in 1..d {
+            if gs[i + i * ldg] > gs[best + best * ldg] {
+                best = i;
+            }
+        }
+        let piv = gs[best + best * ldg];
+        if piv.is_nan() || piv <= tol {
+            return 0;
+        }
+        perm[0] = best;
+        ls[0] = piv.sqrt();
+        return 1;
+    }
     // Work on a copy of the block in `l` (lower triangle only), permuting as we go.
     for c in 0..d {
         perm[c] = c;
@@ -1199,38 +1216,62 @@ impl Projector {
             gemm(-0.5, xt, Op::N, lamdot, Op::N, 1.0, b)?;
         }
         let b = MatRef::from(&self.b).left(k);
-        // Column c: N_c −= Σ_l X_lc Z_l, Ṅ_c −= Σ_l (X_lc B_l + B_lc X_l), written out in
-        // pairs of rows (a product with the transposed `k`-row factor would go through the
-        // product kernel's column-at-a-time path, several times slower here).
         let n = self.n.nrows();
         let (nm, ndm) = (self.n.as_mut_slice(), self.ndot.as_mut_slice());
         for l in 0..k {
             let (z, x, b) = (&zt.col(l)[..n], &xt.col(l)[..n], &b.col(l)[..n]);
-            for (c, (nc, ndc)) in nm
-                .chunks_exact_mut(n)
-                .zip(ndm.chunks_exact_mut(n))
-                .enumerate()
-            {
-                let (xc, bc) = (x[c], b[c]);
-                // Pairs of rows (packed multiply-adds), then the odd row.
-                let (nc2, ncr) = nc.as_chunks_mut::<2>();
-                let (ndc2, ndcr) = ndc.as_chunks_mut::<2>();
-                let (z2, zr) = z.as_chunks::<2>();
-                let (b2, br) = b.as_chunks::<2>();
-                let (x2, xr) = x.as_chunks::<2>();
-                for ((((p, q), zz), bb), xx) in nc2.iter_mut().zip(ndc2).zip(z2).zip(b2).zip(x2) {
-                    for t in 0..2 {
-                        p[t] -= xc * zz[t];
-                        q[t] -= xc * bb[t] + bc * xx[t];
-                    }
-                }
-                for ((((p, q), zz), bb), xx) in ncr.iter_mut().zip(ndcr).zip(zr).zip(br).zip(xr) {
-                    *p -= xc * zz;
-                    *q -= xc * bb + bc * xx;
-                }
+            // Fully unrolled for the common robot sizes, where loop control of a
+            // runtime `n` costs several times the arithmetic.
+            match n {
+                2 => remove_rank_one_fixed::<2>(nm, ndm, z, x, b),
+                3 => remove_rank_one_fixed::<3>(nm, ndm, z, x, b),
+                4 => remove_rank_one_fixed::<4>(nm, ndm, z, x, b),
+                5 => remove_rank_one_fixed::<5>(nm, ndm, z, x, b),
+                6 => remove_rank_one_fixed::<6>(nm, ndm, z, x, b),
+                7 => remove_rank_one_fixed::<7>(nm, ndm, z, x, b),
+                8 => remove_rank_one_fixed::<8>(nm, ndm, z, x, b),
+                _ => remove_rank_one(nm, ndm, z, x, b),
             }
         }
         Ok(())
+    }
+}
+
+/// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` (column `c`: `N_c −= x_c z`, `Ṅ_c −= x_c b + b_c x`)
+/// on column-major `n × n` storage, `n = z.len()`.
+fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], b: &[f64]) {
+    let n = z.len();
+    for ((nc, ndc), (&xc, &bc)) in nm
+        .chunks_exact_mut(n)
+        .zip(ndm.chunks_exact_mut(n))
+        .zip(x.iter().zip(b))
+    {
+        for (p, &zz) in nc.iter_mut().zip(z) {
+            *p -= xc * zz;
+        }
+        for ((q, &bb), &xx) in ndc.iter_mut().zip(b).zip(x) {
+            *q -= xc * bb + bc * xx;
+        }
+    }
+}
+
+/// [`remove_rank_one`] for a compile-time `n = N`.
+#[inline(never)]
+fn remove_rank_one_fixed<const N: usize>(
+    nm: &mut [f64],
+    ndm: &mut [f64],
+    z: &[f64],
+    x: &[f64],
+    b: &[f64],
+) {
+    let (nm, ndm) = (&mut nm[..N * N], &mut ndm[..N * N]);
+    let (z, x, b) = (&z[..N], &x[..N], &b[..N]);
+    for c in 0..N {
+        let (xc, bc) = (x[c], b[c]);
+        for r in 0..N {
+            nm[r + c * N] -= xc * z[r];
+            ndm[r + c * N] -= xc * b[r] + bc * x[r];
+        }
     }
 }
 
@@ -1613,6 +1654,54 @@ fn symmetrize(mut a: MatMut<'_>) {
             let v = 0.5 * (a.at(r, c) + a.at(c, r));
             *a.at_mut(r, c) = v;
             *a.at_mut(c, r) = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unrolled projector update agrees with the runtime-size loop at every size it
+    /// covers (and the dispatch in `Projector::remove` covers exactly those sizes).
+    #[test]
+    fn fixed_size_projector_update_matches_the_loop() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 2..=8 {
+            let vecs: Vec<Vec<f64>> = (0..3).map(|_| (0..n).map(|_| next()).collect()).collect();
+            let (z, x, b) = (&vecs[0], &vecs[1], &vecs[2]);
+            let start: Vec<f64> = (0..n * n).map(|_| next()).collect();
+            let (mut n1, mut nd1) = (start.clone(), start.clone());
+            let (mut n2, mut nd2) = (start.clone(), start.clone());
+            remove_rank_one(&mut n1, &mut nd1, z, x, b);
+            match n {
+                2 => remove_rank_one_fixed::<2>(&mut n2, &mut nd2, z, x, b),
+                3 => remove_rank_one_fixed::<3>(&mut n2, &mut nd2, z, x, b),
+                4 => remove_rank_one_fixed::<4>(&mut n2, &mut nd2, z, x, b),
+                5 => remove_rank_one_fixed::<5>(&mut n2, &mut nd2, z, x, b),
+                6 => remove_rank_one_fixed::<6>(&mut n2, &mut nd2, z, x, b),
+                7 => remove_rank_one_fixed::<7>(&mut n2, &mut nd2, z, x, b),
+                _ => remove_rank_one_fixed::<8>(&mut n2, &mut nd2, z, x, b),
+            }
+            for c in 0..n {
+                for r in 0..n {
+                    let i = r + c * n;
+                    let want_n = start[i] - x[c] * z[r];
+                    let want_nd = start[i] - (x[c] * b[r] + b[c] * x[r]);
+                    assert!((n1[i] - want_n).abs() < 1e-15 && (nd1[i] - want_nd).abs() < 1e-15);
+                    assert_eq!(
+                        (n1[i], nd1[i]),
+                        (n2[i], nd2[i]),
+                        "n = {n}, entry ({r}, {c})"
+                    );
+                }
+            }
         }
     }
 }

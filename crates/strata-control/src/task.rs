@@ -8,7 +8,7 @@
 //! Jacobian, for unilateral singularity avoidance). User tasks implement [`Task`].
 
 use crate::error::{invalid, Result};
-use nalgebra::{DMatrix, DMatrixViewMut, Matrix6xX, SMatrix, Vector3, Vector6};
+use nalgebra::{DMatrix, DMatrixViewMut, Matrix6xX, Vector3, Vector6};
 use strata_dynamics::{
     frame_jacobian, frame_jacobian_dot, frame_placement, frame_velocity, point_jacobian_column,
     point_jacobian_column_dot, Data, Model, ReferenceFrame,
@@ -266,13 +266,17 @@ impl Task for JointCombination {
         let q = data.q();
         let m = self.weights.nrows();
         x[..m].fill(0.0);
-        for (wc, &qc) in self.weights.as_slice().chunks(m.max(1)).zip(q.iter()) {
+        for (wc, &qc) in self.weights.as_slice().chunks(m.max(1)).zip(q.as_slice()) {
             for (xr, w) in x[..m].iter_mut().zip(wc) {
                 *xr += w * qc;
             }
         }
-        j.copy_from(&self.weights);
-        jd.fill(0.0);
+        // Column by column as slices: nalgebra's strided view iterators cost several
+        // times the copy itself at these sizes.
+        for (c, wc) in self.weights.as_slice().chunks_exact(m.max(1)).enumerate() {
+            j.column_mut(c).as_mut_slice().copy_from_slice(wc);
+            jd.column_mut(c).as_mut_slice().fill(0.0);
+        }
         Ok(())
     }
 }
@@ -286,34 +290,34 @@ fn ang(v: &Vector6<f64>) -> Vector3<f64> {
     Vector3::new(v[3], v[4], v[5])
 }
 
-/// Adjugate `P = adj(A)` of the leading `r × r` block of symmetric `a`, its time
-/// derivative along `ȧ`, and `det A`. Closed form for `r ≤ 3` (exact through
-/// singularities: the cofactors are products of two entries, differentiated by the
-/// product rule); for `r > 3` via Cholesky (`det·A⁻¹`),
-/// with zero adjugate where `A` is singular. `scratch` is an `r × r` buffer.
-fn adjugate_and_derivative(
-    a: &SMatrix<f64, 6, 6>,
-    adot: &SMatrix<f64, 6, 6>,
-    r: usize,
+/// Adjugate `P = adj(A)` of the symmetric `R × R` matrix `a`, its time derivative along
+/// `ȧ`, and `det A`. Closed form for `R ≤ 3` (exact through singularities: the cofactors
+/// are products of two entries, differentiated by the product rule); for `R > 3` via
+/// Cholesky (`det·A⁻¹`), with zero adjugate where `A` is singular. `scratch` is an
+/// `R × R` buffer.
+type Square<const R: usize> = [[f64; R]; R];
+fn adjugate_and_derivative<const R: usize>(
+    a: &Square<R>,
+    adot: &Square<R>,
     scratch: &mut DMatrix<f64>,
-) -> (f64, SMatrix<f64, 6, 6>, SMatrix<f64, 6, 6>) {
-    let mut p = SMatrix::<f64, 6, 6>::zeros();
-    let mut pd = SMatrix::<f64, 6, 6>::zeros();
-    match r {
+) -> (f64, Square<R>, Square<R>) {
+    let mut p = [[0.0; R]; R];
+    let mut pd = [[0.0; R]; R];
+    match R {
         1 => {
-            p[(0, 0)] = 1.0;
-            (a[(0, 0)], p, pd)
+            p[0][0] = 1.0;
+            (a[0][0], p, pd)
         }
         2 => {
-            p[(0, 0)] = a[(1, 1)];
-            p[(1, 1)] = a[(0, 0)];
-            p[(0, 1)] = -a[(0, 1)];
-            p[(1, 0)] = -a[(1, 0)];
-            pd[(0, 0)] = adot[(1, 1)];
-            pd[(1, 1)] = adot[(0, 0)];
-            pd[(0, 1)] = -adot[(0, 1)];
-            pd[(1, 0)] = -adot[(1, 0)];
-            (a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)], p, pd)
+            p[0][0] = a[1][1];
+            p[1][1] = a[0][0];
+            p[0][1] = -a[0][1];
+            p[1][0] = -a[1][0];
+            pd[0][0] = adot[1][1];
+            pd[1][1] = adot[0][0];
+            pd[0][1] = -adot[0][1];
+            pd[1][0] = -adot[1][0];
+            (a[0][0] * a[1][1] - a[0][1] * a[1][0], p, pd)
         }
         3 => {
             // Cofactor C_ji = a_{r0 c0} a_{r1 c1} − a_{r0 c1} a_{r1 c0} and its product-rule
@@ -322,48 +326,54 @@ fn adjugate_and_derivative(
                 for j in 0..3 {
                     let (r0, r1) = ((j + 1) % 3, (j + 2) % 3);
                     let (c0, c1) = ((i + 1) % 3, (i + 2) % 3);
-                    p[(i, j)] = a[(r0, c0)] * a[(r1, c1)] - a[(r0, c1)] * a[(r1, c0)];
-                    pd[(i, j)] = adot[(r0, c0)] * a[(r1, c1)] + a[(r0, c0)] * adot[(r1, c1)]
-                        - adot[(r0, c1)] * a[(r1, c0)]
-                        - a[(r0, c1)] * adot[(r1, c0)];
+                    p[i][j] = a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
+                    pd[i][j] = adot[r0][c0] * a[r1][c1] + a[r0][c0] * adot[r1][c1]
+                        - adot[r0][c1] * a[r1][c0]
+                        - a[r0][c1] * adot[r1][c0];
                 }
             }
-            let det = (0..3).map(|j| a[(0, j)] * p[(j, 0)]).sum();
+            let det = (0..3).map(|j| a[0][j] * p[j][0]).sum();
             (det, p, pd)
         }
         _ => {
-            for i in 0..r {
-                for j in 0..r {
-                    scratch[(i, j)] = a[(i, j)];
+            for i in 0..R {
+                for j in 0..R {
+                    scratch[(i, j)] = a[i][j];
                 }
             }
             if strata_linalg::cholesky_in_place(scratch).is_err() {
                 return (0.0, p, pd);
             }
-            let det: f64 = (0..r).map(|i| scratch[(i, i)] * scratch[(i, i)]).product();
+            let det: f64 = (0..R).map(|i| scratch[(i, i)] * scratch[(i, i)]).product();
             // A⁻¹ column by column, then P = det A⁻¹, Ṗ = ḋet A⁻¹ − det A⁻¹ Ȧ A⁻¹.
-            let mut inv = SMatrix::<f64, 6, 6>::zeros();
-            for c in 0..r {
+            let mut inv = [[0.0; R]; R];
+            for c in 0..R {
                 let mut col = nalgebra::SVector::<f64, 6>::zeros();
                 col[c] = 1.0;
-                let mut col_r = col.rows_mut(0, r);
-                if strata_linalg::cholesky_solve_in_place(&scratch.view((0, 0), (r, r)), &mut col_r)
+                let mut col_r = col.rows_mut(0, R);
+                if strata_linalg::cholesky_solve_in_place(&scratch.view((0, 0), (R, R)), &mut col_r)
                     .is_err()
                 {
                     return (0.0, p, pd);
                 }
-                for i in 0..r {
-                    inv[(i, c)] = col[i];
+                for i in 0..R {
+                    inv[i][c] = col[i];
                 }
             }
-            let tr: f64 = (0..r)
-                .map(|i| (0..r).map(|l| inv[(i, l)] * adot[(l, i)]).sum::<f64>())
+            let tr: f64 = (0..R)
+                .map(|i| (0..R).map(|l| inv[i][l] * adot[l][i]).sum::<f64>())
                 .sum();
-            let aia = inv * adot * inv;
-            for i in 0..r {
-                for j in 0..r {
-                    p[(i, j)] = det * inv[(i, j)];
-                    pd[(i, j)] = det * tr * inv[(i, j)] - det * aia[(i, j)];
+            for i in 0..R {
+                for j in 0..R {
+                    // (A⁻¹ Ȧ A⁻¹)_ij
+                    let mut aia = 0.0;
+                    for l in 0..R {
+                        for t in 0..R {
+                            aia += inv[i][l] * adot[l][t] * inv[t][j];
+                        }
+                    }
+                    p[i][j] = det * inv[i][j];
+                    pd[i][j] = det * tr * inv[i][j] - det * aia;
                 }
             }
             (det, p, pd)
@@ -407,6 +417,47 @@ impl Manipulability {
         }
         self.regularization = delta;
         Ok(self)
+    }
+
+    /// From the Jacobian columns `col`, `col_dot` of the `d` supporting joints (rows
+    /// `R = rows.len()` selected): `A = J_s J_sᵀ`, `Ȧ`, the adjugate `P = adj(A) =
+    /// det(A)·A⁻¹` and `Ṗ` (smooth through singularities, where `A⁻¹` is not), and the
+    /// weights `w = P J_s`, `ẇ = Ṗ J_s + P J̇_s` of every column scattered onto the six
+    /// rows. Returns `det A`.
+    fn weights<const R: usize>(&mut self, d: usize) -> f64 {
+        let rows: [usize; R] = std::array::from_fn(|i| self.rows[i]);
+        let (col, col_dot) = (&self.col[..d], &self.col_dot[..d]);
+        let selected = |c: &Vector6<f64>| -> [f64; R] { std::array::from_fn(|i| c[rows[i]]) };
+        // A and Ȧ in full: the sums for (i, l) and (l, i) are the same products in the
+        // same order, so both come out exactly symmetric.
+        let mut a = [[0.0; R]; R];
+        let mut adot = [[0.0; R]; R];
+        for (cj, cdj) in col.iter().zip(col_dot) {
+            let (s, sd) = (selected(cj), selected(cdj));
+            for i in 0..R {
+                for l in 0..R {
+                    a[i][l] += s[i] * s[l];
+                    adot[i][l] += sd[i] * s[l] + s[i] * sd[l];
+                }
+            }
+        }
+        let (det, p_adj, p_adj_dot) = adjugate_and_derivative(&a, &adot, &mut self.a);
+        for c in 0..d {
+            let (s, sd) = (selected(&self.col[c]), selected(&self.col_dot[c]));
+            let (mut w, mut wd) = (Vector6::zeros(), Vector6::zeros());
+            for i in 0..R {
+                let (mut s1, mut s2) = (0.0, 0.0);
+                for l in 0..R {
+                    s1 += p_adj[i][l] * s[l];
+                    s2 += p_adj_dot[i][l] * s[l] + p_adj[i][l] * sd[l];
+                }
+                w[rows[i]] = s1;
+                wd[rows[i]] = s2;
+            }
+            self.weight[c] = w;
+            self.weight_dot[c] = wd;
+        }
+        det
     }
 
     /// Manipulability of `frame` with the Jacobian rows `rows` (each 0..6, distinct).
@@ -466,44 +517,18 @@ impl Task for Manipulability {
             self.col[c] = point_jacobian_column(data, j, &p);
             self.col_dot[c] = point_jacobian_column_dot(data, j, &p, &p_dot);
         }
-        let (col, col_dot) = (&self.col[..support.len()], &self.col_dot[..support.len()]);
-        // A = J_s J_sᵀ (r × r) and Ȧ; the adjugate P = adj(A) = det(A)·A⁻¹ and Ṗ stay
-        // smooth through singularities, where A⁻¹ does not.
-        let mut a = SMatrix::<f64, 6, 6>::zeros();
-        let mut adot = SMatrix::<f64, 6, 6>::zeros();
-        for (cj, cdj) in col.iter().zip(col_dot) {
-            for (i, &ri) in self.rows.iter().enumerate() {
-                for (l, &rl) in self.rows.iter().enumerate().take(i + 1) {
-                    a[(i, l)] += cj[ri] * cj[rl];
-                    adot[(i, l)] += cdj[ri] * cj[rl] + cj[ri] * cdj[rl];
-                }
-            }
-        }
-        for i in 0..r {
-            for l in 0..i {
-                a[(l, i)] = a[(i, l)];
-                adot[(l, i)] = adot[(i, l)];
-            }
-        }
-        let (det, p_adj, p_adj_dot) = adjugate_and_derivative(&a, &adot, r, &mut self.a);
+        // The rows' count as a compile-time size: the r × r algebra below is then
+        // unrolled (a runtime r costs several times its arithmetic here).
+        let det = match r {
+            1 => self.weights::<1>(support.len()),
+            2 => self.weights::<2>(support.len()),
+            3 => self.weights::<3>(support.len()),
+            4 => self.weights::<4>(support.len()),
+            5 => self.weights::<5>(support.len()),
+            _ => self.weights::<6>(support.len()),
+        };
         let m = (det.max(0.0) + self.regularization * self.regularization).sqrt();
         x[0] = m;
-        // Weights w = P J_s and ẇ = Ṗ J_s + P J̇_s of every column, on the six rows.
-        for c in 0..support.len() {
-            let (cj, cdj) = (&self.col[c], &self.col_dot[c]);
-            let (mut w, mut wd) = (Vector6::zeros(), Vector6::zeros());
-            for (i, &ri) in self.rows.iter().enumerate() {
-                let (mut s1, mut s2) = (0.0, 0.0);
-                for (l, &rl) in self.rows.iter().enumerate() {
-                    s1 += p_adj[(i, l)] * cj[rl];
-                    s2 += p_adj_dot[(i, l)] * cj[rl] + p_adj[(i, l)] * cdj[rl];
-                }
-                w[ri] = s1;
-                wd[ri] = s2;
-            }
-            self.weight[c] = w;
-            self.weight_dot[c] = wd;
-        }
         // s_k = ½ ∂det/∂q_k = Σ_j w_j · ∂_k J_j over the supporting joints j, where
         // ∂_k J_j = X(p) (S_k × S_j) [k strict ancestor of j] + (ω_j × Jp_k; 0), with X(p)
         // the shift of a world-origin twist to the point p and Jp_k the linear part of
