@@ -1220,57 +1220,57 @@ impl Projector {
         let (nm, ndm) = (self.n.as_mut_slice(), self.ndot.as_mut_slice());
         for l in 0..k {
             let (z, x, b) = (&zt.col(l)[..n], &xt.col(l)[..n], &b.col(l)[..n]);
-            // Fully unrolled for the common robot sizes, where loop control of a
-            // runtime `n` costs several times the arithmetic.
-            match n {
-                2 => remove_rank_one_fixed::<2>(nm, ndm, z, x, b),
-                3 => remove_rank_one_fixed::<3>(nm, ndm, z, x, b),
-                4 => remove_rank_one_fixed::<4>(nm, ndm, z, x, b),
-                5 => remove_rank_one_fixed::<5>(nm, ndm, z, x, b),
-                6 => remove_rank_one_fixed::<6>(nm, ndm, z, x, b),
-                7 => remove_rank_one_fixed::<7>(nm, ndm, z, x, b),
-                8 => remove_rank_one_fixed::<8>(nm, ndm, z, x, b),
-                _ => remove_rank_one(nm, ndm, z, x, b),
-            }
+            remove_rank_one(nm, ndm, z, x, b);
         }
         Ok(())
     }
 }
 
 /// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` (column `c`: `N_c −= x_c z`, `Ṅ_c −= x_c b + b_c x`)
-/// on column-major `n × n` storage, `n = z.len()`.
+/// on column-major `n × n` storage, `n = z.len()`. Fully unrolled for the common robot
+/// sizes (`n ≤ 8`), where loop control over a runtime `n` costs several times the
+/// arithmetic.
 fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], b: &[f64]) {
-    let n = z.len();
-    for ((nc, ndc), (&xc, &bc)) in nm
-        .chunks_exact_mut(n)
-        .zip(ndm.chunks_exact_mut(n))
-        .zip(x.iter().zip(b))
-    {
-        for (p, &zz) in nc.iter_mut().zip(z) {
-            *p -= xc * zz;
-        }
-        for ((q, &bb), &xx) in ndc.iter_mut().zip(b).zip(x) {
-            *q -= xc * bb + bc * xx;
-        }
+    match z.len() {
+        2 => remove_rank_one_sized::<2>(nm, ndm, z, x, b),
+        3 => remove_rank_one_sized::<3>(nm, ndm, z, x, b),
+        4 => remove_rank_one_sized::<4>(nm, ndm, z, x, b),
+        5 => remove_rank_one_sized::<5>(nm, ndm, z, x, b),
+        6 => remove_rank_one_sized::<6>(nm, ndm, z, x, b),
+        7 => remove_rank_one_sized::<7>(nm, ndm, z, x, b),
+        8 => remove_rank_one_sized::<8>(nm, ndm, z, x, b),
+        n => remove_rank_one_loops(n, nm, ndm, z, x, b),
     }
 }
 
-/// [`remove_rank_one`] for a compile-time `n = N`.
 #[inline(never)]
-fn remove_rank_one_fixed<const N: usize>(
+fn remove_rank_one_sized<const N: usize>(
     nm: &mut [f64],
     ndm: &mut [f64],
     z: &[f64],
     x: &[f64],
     b: &[f64],
 ) {
-    let (nm, ndm) = (&mut nm[..N * N], &mut ndm[..N * N]);
-    let (z, x, b) = (&z[..N], &x[..N], &b[..N]);
-    for c in 0..N {
+    remove_rank_one_loops(N, nm, ndm, z, x, b)
+}
+
+#[inline(always)]
+fn remove_rank_one_loops(
+    n: usize,
+    nm: &mut [f64],
+    ndm: &mut [f64],
+    z: &[f64],
+    x: &[f64],
+    b: &[f64],
+) {
+    let (nm, ndm) = (&mut nm[..n * n], &mut ndm[..n * n]);
+    let (z, x, b) = (&z[..n], &x[..n], &b[..n]);
+    for c in 0..n {
         let (xc, bc) = (x[c], b[c]);
-        for r in 0..N {
-            nm[r + c * N] -= xc * z[r];
-            ndm[r + c * N] -= xc * b[r] + bc * x[r];
+        let (nc, ndc) = (&mut nm[c * n..c * n + n], &mut ndm[c * n..c * n + n]);
+        for r in 0..n {
+            nc[r] -= xc * z[r];
+            ndc[r] -= xc * b[r] + bc * x[r];
         }
     }
 }
@@ -1662,10 +1662,10 @@ fn symmetrize(mut a: MatMut<'_>) {
 mod tests {
     use super::*;
 
-    /// The unrolled projector update agrees with the runtime-size loop at every size it
-    /// covers (and the dispatch in `Projector::remove` covers exactly those sizes).
+    /// The unrolled projector update (every size it covers) and the runtime-size loop
+    /// compute `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ`.
     #[test]
-    fn fixed_size_projector_update_matches_the_loop() {
+    fn projector_update_at_every_size() {
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
         let mut next = || {
             seed ^= seed << 13;
@@ -1673,33 +1673,17 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        for n in 2..=8 {
+        for n in 1..=10 {
             let vecs: Vec<Vec<f64>> = (0..3).map(|_| (0..n).map(|_| next()).collect()).collect();
             let (z, x, b) = (&vecs[0], &vecs[1], &vecs[2]);
             let start: Vec<f64> = (0..n * n).map(|_| next()).collect();
-            let (mut n1, mut nd1) = (start.clone(), start.clone());
-            let (mut n2, mut nd2) = (start.clone(), start.clone());
-            remove_rank_one(&mut n1, &mut nd1, z, x, b);
-            match n {
-                2 => remove_rank_one_fixed::<2>(&mut n2, &mut nd2, z, x, b),
-                3 => remove_rank_one_fixed::<3>(&mut n2, &mut nd2, z, x, b),
-                4 => remove_rank_one_fixed::<4>(&mut n2, &mut nd2, z, x, b),
-                5 => remove_rank_one_fixed::<5>(&mut n2, &mut nd2, z, x, b),
-                6 => remove_rank_one_fixed::<6>(&mut n2, &mut nd2, z, x, b),
-                7 => remove_rank_one_fixed::<7>(&mut n2, &mut nd2, z, x, b),
-                _ => remove_rank_one_fixed::<8>(&mut n2, &mut nd2, z, x, b),
-            }
+            let (mut nm, mut ndm) = (start.clone(), start.clone());
+            remove_rank_one(&mut nm, &mut ndm, z, x, b);
             for c in 0..n {
                 for r in 0..n {
                     let i = r + c * n;
-                    let want_n = start[i] - x[c] * z[r];
-                    let want_nd = start[i] - (x[c] * b[r] + b[c] * x[r]);
-                    assert!((n1[i] - want_n).abs() < 1e-15 && (nd1[i] - want_nd).abs() < 1e-15);
-                    assert_eq!(
-                        (n1[i], nd1[i]),
-                        (n2[i], nd2[i]),
-                        "n = {n}, entry ({r}, {c})"
-                    );
+                    assert_eq!(nm[i], start[i] - x[c] * z[r], "n = {n}, N({r}, {c})");
+                    assert_eq!(ndm[i], start[i] - (x[c] * b[r] + b[c] * x[r]), "n = {n}");
                 }
             }
         }

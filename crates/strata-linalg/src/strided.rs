@@ -390,6 +390,25 @@ pub fn axpy2(a0: f64, x0: &[f64], a1: f64, x1: &[f64], y: &mut [f64]) {
     }
 }
 
+/// Calls `$sized::<N>(args)` with the compile-time size `N = $n` for `2 ≤ n ≤ 8`, else
+/// evaluates `$fallback`. The sized variants are the same `#[inline(always)]` loops with a
+/// constant bound, so the compiler unrolls them: at the sizes of common robots, loop
+/// control over a runtime `n` costs several times the arithmetic.
+macro_rules! by_size {
+    ($n:expr, $sized:ident($($arg:expr),*), $fallback:expr) => {
+        match $n {
+            2 => $sized::<2>($($arg),*),
+            3 => $sized::<3>($($arg),*),
+            4 => $sized::<4>($($arg),*),
+            5 => $sized::<5>($($arg),*),
+            6 => $sized::<6>($($arg),*),
+            7 => $sized::<7>($($arg),*),
+            8 => $sized::<8>($($arg),*),
+            _ => $fallback,
+        }
+    };
+}
+
 /// Calls `$kernel::<R>(args)` with the const block height `R = $h ∈ 1..=7` (nothing for
 /// 0): the rows left below the blocks of 8, in one block of their exact height.
 macro_rules! by_height {
@@ -810,11 +829,26 @@ pub fn syrk_lower(alpha: f64, a: MatRef<'_>, beta: f64, mut c: MatMut<'_>) -> Re
 pub fn cholesky_in_place(a: MatMut<'_>, tol: f64) -> Result<()> {
     let n = a.nrows;
     ensure(a.ncols == n, "strided cholesky: matrix must be square")?;
-    let ld = a.ld;
+    let (ld, data) = (a.ld, a.data);
+    by_size!(
+        n,
+        cholesky_sized(data, ld, tol),
+        cholesky_loops(n, data, ld, tol)
+    )
+}
+
+/// [`cholesky_loops`] for a compile-time size `N` (fully unrolled).
+#[inline(never)]
+fn cholesky_sized<const N: usize>(data: &mut [f64], ld: usize, tol: f64) -> Result<()> {
+    cholesky_loops(N, data, ld, tol)
+}
+
+#[inline(always)]
+fn cholesky_loops(n: usize, data: &mut [f64], ld: usize, tol: f64) -> Result<()> {
     for j in 0..n {
         // Left-looking: rows j.. of column j minus L[j, p] times rows j.. of column p,
         // for every p < j; the first entry becomes the pivot a_jj − Σ_p L[j, p]².
-        let (head, tail) = a.data.split_at_mut(j * ld);
+        let (head, tail) = data.split_at_mut(j * ld);
         let colj = &mut tail[..n];
         for p in 0..j {
             let colp = &head[p * ld..p * ld + n];
@@ -853,26 +887,53 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
         }
         return Ok(());
     }
+    by_size!(
+        n,
+        cholesky_solve_sized(l, &mut b),
+        cholesky_solve_loops(n, l, &mut b)
+    );
+    Ok(())
+}
+
+/// [`cholesky_solve_loops`] for a compile-time size `N` (fully unrolled).
+#[inline(never)]
+fn cholesky_solve_sized<const N: usize>(l: MatRef<'_>, b: &mut MatMut<'_>) {
+    cholesky_solve_loops(N, l, b)
+}
+
+#[inline(always)]
+fn cholesky_solve_loops(n: usize, l: MatRef<'_>, b: &mut MatMut<'_>) {
     // Multiplications by reciprocals rather than divisions: a reciprocal does not depend
     // on the solution, so the processor computes it off the substitution's dependency
     // chain (a division on the chain costs three to four multiplications' latency).
+    let (ll, ldl) = (l.data, l.ld);
     for c in 0..b.ncols {
-        let x = b.col_mut(c);
+        let x = &mut b.col_mut(c)[..n];
         // L y = b (column-oriented: subtract each solved entry times its column).
         for j in 0..n {
-            let lj = l.col(j);
+            let lj = &ll[j * ldl..j * ldl + n];
             let v = x[j] * (1.0 / lj[j]);
             x[j] = v;
-            axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
+            if n <= 8 {
+                // (Unrolled at the small sizes; axpy and dot split longer ones.)
+                for r in j + 1..n {
+                    x[r] -= v * lj[r];
+                }
+            } else {
+                axpy(-v, &lj[j + 1..], &mut x[j + 1..]);
+            }
         }
         // Lᵀ x = y (row-oriented: dot with the column of L below the diagonal).
         for j in (0..n).rev() {
-            let lj = l.col(j);
-            let v = (x[j] - dot(&lj[j + 1..], &x[j + 1..])) * (1.0 / lj[j]);
-            x[j] = v;
+            let lj = &ll[j * ldl..j * ldl + n];
+            let s = if n <= 8 {
+                (j + 1..n).map(|r| lj[r] * x[r]).sum()
+            } else {
+                dot(&lj[j + 1..], &x[j + 1..])
+            };
+            x[j] = (x[j] - s) * (1.0 / lj[j]);
         }
     }
-    Ok(())
 }
 
 /// Solves `X (L Lᵀ) = B` in place for a lower Cholesky factor `L` (`n × n`) and `B`
@@ -958,6 +1019,22 @@ pub fn cholesky_inverse(l: MatRef<'_>, out: MatMut<'_>) -> Result<()> {
     }
     let (ld, ldl) = (out.ld, l.ld);
     let (x, ls) = (&mut *out.data, l.data);
+    by_size!(
+        n,
+        cholesky_inverse_sized(x, ld, ls, ldl),
+        cholesky_inverse_loops(n, x, ld, ls, ldl)
+    );
+    Ok(())
+}
+
+/// [`cholesky_inverse_loops`] for a compile-time size `N` (fully unrolled).
+#[inline(never)]
+fn cholesky_inverse_sized<const N: usize>(x: &mut [f64], ld: usize, ls: &[f64], ldl: usize) {
+    cholesky_inverse_loops(N, x, ld, ls, ldl)
+}
+
+#[inline(always)]
+fn cholesky_inverse_loops(n: usize, x: &mut [f64], ld: usize, ls: &[f64], ldl: usize) {
     // X = L⁻¹ (lower triangular), column c from row c down:
     // X_rc = −(Σ_{c ≤ j < r} L_rj X_jc) / L_rr, X_cc = 1 / L_cc. Each entry is one short
     // sum written out (13 % fewer instructions at 6 × 6, 4 % at 17 × 17 than an axpy per
@@ -981,7 +1058,13 @@ pub fn cholesky_inverse(l: MatRef<'_>, out: MatMut<'_>) -> Result<()> {
     // diagonal X_jj is overwritten only after every sum that reads it. Then mirrored.
     for j in 0..n {
         for i in j..n {
-            let acc = dot(&x[i + i * ld..i * ld + n], &x[i + j * ld..j * ld + n]);
+            let (xi, xj) = (&x[i * ld..i * ld + n], &x[j * ld..j * ld + n]);
+            // Unrolled at the small sizes; longer sums in the split accumulators of `dot`.
+            let acc = if n <= 8 {
+                (i..n).map(|r| xi[r] * xj[r]).sum()
+            } else {
+                dot(&xi[i..], &xj[i..])
+            };
             x[j + i * ld] = acc;
         }
     }
@@ -990,7 +1073,6 @@ pub fn cholesky_inverse(l: MatRef<'_>, out: MatMut<'_>) -> Result<()> {
             x[i + j * ld] = x[j + i * ld];
         }
     }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -1095,9 +1177,16 @@ mod tests {
 
     #[test]
     fn cholesky_solve_and_inverse() {
-        for n in [1, 2, 9] {
+        // Every compile-time size of `by_size!` (2..=8) and the runtime loops on both sides.
+        for n in 1..=10 {
             cholesky_case(n);
         }
+        let mut indefinite = DMatrix::<f64>::identity(6, 6);
+        indefinite[(4, 4)] = -1.0;
+        assert!(matches!(
+            cholesky_in_place(MatMut::from(&mut indefinite), 0.0),
+            Err(LinalgError::NotPositiveDefinite { pivot: 4 })
+        ));
     }
 
     fn cholesky_case(n: usize) {
