@@ -263,6 +263,10 @@ pub struct LevelState {
     pub rank: usize,
     tanked: bool,
     latched_beta: Option<f64>,
+    /// Every task of the level has a constant Jacobian ([`Task::constant_jacobian`]),
+    /// and whether `J`, `J̇` in the hierarchy already hold it.
+    jacobian_constant: bool,
+    jacobian_held: bool,
     /// Modal damping design workspace, warm-started from the previous step's modes.
     damping_design: ModalDamping,
 }
@@ -616,6 +620,8 @@ impl Controller {
                 rank: 0,
                 tanked,
                 latched_beta: None,
+                jacobian_constant: spec.tasks.iter().all(|t| t.task.constant_jacobian()),
+                jacobian_held: false,
                 damping_design,
             });
             specs.push(spec.tasks.into_iter().map(|t| t.task).collect::<Vec<_>>());
@@ -893,25 +899,33 @@ impl Controller {
         for (li, tasks) in self.specs.iter_mut().enumerate() {
             let lvl = &mut self.levels[li];
             let hl = &mut self.hierarchy.levels[li];
+            // Constant Jacobians (every task of the level) are written once.
+            let held = lvl.jacobian_held;
             for (task, b) in tasks.iter_mut().zip(&lvl.blocks) {
                 let cl = task.coord_len();
                 let x = &mut lvl.x.as_mut_slice()[b.coord..b.coord + cl];
-                task.evaluate(
-                    model,
-                    data,
-                    x,
-                    hl.j.rows_mut(b.vel, b.dim),
-                    hl.jdot.rows_mut(b.vel, b.dim),
-                )?;
+                if held {
+                    task.coordinates(model, data, x)?;
+                } else {
+                    task.evaluate(
+                        model,
+                        data,
+                        x,
+                        hl.j.rows_mut(b.vel, b.dim),
+                        hl.jdot.rows_mut(b.vel, b.dim),
+                    )?;
+                }
             }
             if !lvl.x.as_slice().iter().all(|v| v.is_finite())
-                || !hl.j.as_slice().iter().all(|v| v.is_finite())
+                || (!held && !hl.j.as_slice().iter().all(|v| v.is_finite()))
             {
                 return Err(ControlError::Numerical(format!(
                     "level {} task evaluation is not finite",
                     li + 1
                 )));
             }
+            lvl.jacobian_held = lvl.jacobian_constant;
+            hl.jacobian_held = held;
         }
         if !self.initialised {
             for l in &mut self.levels {

@@ -108,6 +108,9 @@ pub struct LevelDecoupling {
     j_prev: DMatrix<f64>,
     jdot_prev: DMatrix<f64>,
     derived_valid: bool,
+    /// `J`, `J̇` are the unchanged constant Jacobians of the previous step (set by the
+    /// controller), so they need not even be compared.
+    pub(crate) jacobian_held: bool,
     /// For unit kept rows (joint selections and remaining-space bases): the column of
     /// each kept row's unit entry, so products with `J_pᵀ` are gathers.
     unit_cols: Vec<usize>,
@@ -166,6 +169,7 @@ impl LevelDecoupling {
             j_prev: DMatrix::zeros(m, n),
             jdot_prev: DMatrix::zeros(m, n),
             derived_valid: false,
+            jacobian_held: false,
             unit_cols: vec![0; cap],
             wt: DMatrix::zeros(n, cap),
             g: DMatrix::zeros(cap, cap),
@@ -1293,8 +1297,9 @@ fn level_basis(
     let m = lvl.m;
     lvl.basis = kind;
     let unchanged = lvl.derived_valid
-        && lvl.j.as_slice() == lvl.j_prev.as_slice()
-        && lvl.jdot.as_slice() == lvl.jdot_prev.as_slice();
+        && (lvl.jacobian_held
+            || (lvl.j.as_slice() == lvl.j_prev.as_slice()
+                && lvl.jdot.as_slice() == lvl.jdot_prev.as_slice()));
     if m > 0 && !unchanged {
         transpose_into(&lvl.j, &mut lvl.jt);
         lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);

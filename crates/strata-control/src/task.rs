@@ -51,6 +51,22 @@ pub trait Task: Send + std::fmt::Debug {
         jacobian: DMatrixViewMut<'_, f64>,
         jacobian_dot: DMatrixViewMut<'_, f64>,
     ) -> Result<()>;
+    /// Whether `J` does not depend on the state (so `J̇ = 0`), e.g. joint tasks. The
+    /// controller then takes `J` and `J̇` from the first [`evaluate`](Task::evaluate)
+    /// and afterwards calls only [`coordinates`](Task::coordinates); the decoupling
+    /// skips re-deriving what depends on `J` alone. A task that returns `true` must
+    /// implement `coordinates`.
+    fn constant_jacobian(&self) -> bool {
+        false
+    }
+    /// Writes `x` alone, for tasks with a [constant Jacobian](Task::constant_jacobian).
+    /// The default reports that the task has none.
+    fn coordinates(&mut self, _model: &Model, _data: &Data, _x: &mut [f64]) -> Result<()> {
+        Err(invalid(
+            format!("task '{}'", self.name()),
+            "declares a constant Jacobian but does not implement `coordinates`",
+        ))
+    }
 }
 
 fn frame(model: &Model, name: &str) -> Result<usize> {
@@ -254,15 +270,11 @@ impl Task for JointCombination {
     fn dim(&self) -> usize {
         self.weights.nrows()
     }
-    fn evaluate(
-        &mut self,
-        _model: &Model,
-        data: &Data,
-        x: &mut [f64],
-        mut j: DMatrixViewMut<'_, f64>,
-        mut jd: DMatrixViewMut<'_, f64>,
-    ) -> Result<()> {
-        // x = W q, column by column of W (contiguous); J = W, J̇ = 0.
+    fn constant_jacobian(&self) -> bool {
+        true
+    }
+    fn coordinates(&mut self, _model: &Model, data: &Data, x: &mut [f64]) -> Result<()> {
+        // x = W q, column by column of W (contiguous).
         let q = data.q();
         let m = self.weights.nrows();
         x[..m].fill(0.0);
@@ -271,6 +283,19 @@ impl Task for JointCombination {
                 *xr += w * qc;
             }
         }
+        Ok(())
+    }
+    fn evaluate(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        x: &mut [f64],
+        mut j: DMatrixViewMut<'_, f64>,
+        mut jd: DMatrixViewMut<'_, f64>,
+    ) -> Result<()> {
+        // J = W, J̇ = 0.
+        self.coordinates(model, data, x)?;
+        let m = self.weights.nrows();
         // Column by column as slices: nalgebra's strided view iterators cost several
         // times the copy itself at these sizes.
         for (c, wc) in self.weights.as_slice().chunks_exact(m.max(1)).enumerate() {
