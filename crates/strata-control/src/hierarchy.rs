@@ -421,10 +421,6 @@ impl Stack {
         MatRef::from(&self.zt).left(self.k)
     }
 
-    fn zdt_ref(&self) -> MatRef<'_> {
-        MatRef::from(&self.zdt).left(self.k)
-    }
-
     fn xt_ref(&self) -> MatRef<'_> {
         MatRef::from(&self.xt).left(self.k)
     }
@@ -556,40 +552,117 @@ fn gather_unit(src: MatRef<'_>, cols: &[usize], mut dst: MatMut<'_>) {
     }
 }
 
-/// `out = A V` for `V` (`K × L`) block diagonal: column `i` of `out` (`n × L`) is
-/// `Σ_c v[c] a_c` over the columns `c` of block `i` of `a` (`n × K`, blocks at `offsets`),
-/// i.e. `A_i v_i`. (A dense product with the zero blocks of `V` would do `L` times the
-/// work; for the per-level shares `Z_iᵀ v_i` that is most of it.)
+/// Calls `$sized::<N>(args)` with the compile-time size `N = $n` for `2 ≤ n ≤ 8`, else
+/// `$loops(n, args)`: the sized variants are the same `#[inline(always)]` loops with a
+/// constant bound, which the compiler unrolls (at the sizes of common robots, loop
+/// control over a runtime `n` costs several times the arithmetic).
+macro_rules! by_size {
+    ($n:expr, $sized:ident, $loops:ident($($arg:expr),*)) => {
+        match $n {
+            2 => $sized::<2>($($arg),*),
+            3 => $sized::<3>($($arg),*),
+            4 => $sized::<4>($($arg),*),
+            5 => $sized::<5>($($arg),*),
+            6 => $sized::<6>($($arg),*),
+            7 => $sized::<7>($($arg),*),
+            8 => $sized::<8>($($arg),*),
+            n => $loops(n, $($arg),*),
+        }
+    };
+}
+
+/// `out = A V` for `V` (`K × L`) block diagonal: column `i` of `out` (`n × L`,
+/// contiguous columns) is `Σ_c v[c] a_c` over the columns `c` of block `i` of `a`
+/// (`n × K`, contiguous columns, blocks at `offsets`), i.e. `A_i v_i`. (A dense product
+/// with the zero blocks of `V` would do `L` times the work; for the per-level shares
+/// `Z_iᵀ v_i` that is most of it.)
 fn block_diagonal_product(
-    a: MatRef<'_>,
+    n: usize,
+    a: &[f64],
     offsets: &[(usize, usize)],
     v: &[f64],
-    mut out: MatMut<'_>,
+    out: &mut [f64],
+) {
+    by_size!(
+        n,
+        block_diagonal_product_sized,
+        block_diagonal_product_loops(a, offsets, v, out)
+    )
+}
+
+#[inline(never)]
+fn block_diagonal_product_sized<const N: usize>(
+    a: &[f64],
+    offsets: &[(usize, usize)],
+    v: &[f64],
+    out: &mut [f64],
+) {
+    block_diagonal_product_loops(N, a, offsets, v, out)
+}
+
+#[inline(always)]
+fn block_diagonal_product_loops(
+    n: usize,
+    a: &[f64],
+    offsets: &[(usize, usize)],
+    v: &[f64],
+    out: &mut [f64],
 ) {
     for (i, &(off, k)) in offsets.iter().enumerate() {
-        let col = out.col_mut(i);
+        let o = &mut out[i * n..i * n + n];
         if k == 0 {
-            col.fill(0.0);
+            o.fill(0.0);
             continue;
         }
         // The first column scaled, then the others added (no zero fill).
-        for (o, &x) in col.iter_mut().zip(a.col(off)) {
-            *o = v[off] * x;
+        let (a0, v0) = (&a[off * n..off * n + n], v[off]);
+        for r in 0..n {
+            o[r] = v0 * a0[r];
         }
-        for (c, &vc) in v.iter().enumerate().skip(off + 1).take(k - 1) {
-            strided::axpy(vc, a.col(c), col);
+        for c in off + 1..off + k {
+            let (ac, vc) = (&a[c * n..c * n + n], v[c]);
+            for r in 0..n {
+                o[r] += vc * ac[r];
+            }
         }
     }
 }
 
 /// The diagonal blocks of `Aᵀ T`: `r[c] = a_c · t_i` for every column `c` of block `i` of
-/// `a` (`n × K`, blocks at `offsets`) and column `i` of `t` (`n × L`), i.e. `r_i = A_iᵀ t_i`
-/// stacked (the off-diagonal blocks are never needed).
-fn block_diagonal_dots(a: MatRef<'_>, offsets: &[(usize, usize)], t: MatRef<'_>, r: &mut [f64]) {
+/// `a` (`n × K`, contiguous columns, blocks at `offsets`) and column `i` of `t` (`n × L`,
+/// contiguous columns), i.e. `r_i = A_iᵀ t_i` stacked (the off-diagonal blocks are never
+/// needed).
+fn block_diagonal_dots(n: usize, a: &[f64], offsets: &[(usize, usize)], t: &[f64], r: &mut [f64]) {
+    by_size!(
+        n,
+        block_diagonal_dots_sized,
+        block_diagonal_dots_loops(a, offsets, t, r)
+    )
+}
+
+#[inline(never)]
+fn block_diagonal_dots_sized<const N: usize>(
+    a: &[f64],
+    offsets: &[(usize, usize)],
+    t: &[f64],
+    r: &mut [f64],
+) {
+    block_diagonal_dots_loops(N, a, offsets, t, r)
+}
+
+#[inline(always)]
+fn block_diagonal_dots_loops(
+    n: usize,
+    a: &[f64],
+    offsets: &[(usize, usize)],
+    t: &[f64],
+    r: &mut [f64],
+) {
     for (i, &(off, k)) in offsets.iter().enumerate() {
-        let ti = t.col(i);
-        for (c, rc) in r.iter_mut().enumerate().skip(off).take(k) {
-            *rc = strided::dot(a.col(c), ti);
+        let ti = &t[i * n..i * n + n];
+        for c in off..off + k {
+            let ac = &a[c * n..c * n + n];
+            r[c] = (0..n).map(|l| ac[l] * ti[l]).sum();
         }
     }
 }
@@ -695,16 +768,18 @@ impl Hierarchy {
         let kt: usize = self.levels.iter().map(|l| l.rank).sum();
         let offsets = &self.stack.offsets[..r.min(self.stack.offsets.len())];
         block_diagonal_dots(
-            self.stack.zt_ref().left(kt),
+            n,
+            self.stack.zt.as_slice(),
             offsets,
-            MatRef::from(&self.s_all).left(r),
+            self.s_all.as_slice(),
             &mut self.y_all.as_mut_slice()[..kt],
         );
         block_diagonal_product(
-            self.stack.xt_ref().left(kt),
+            n,
+            self.stack.xt.as_slice(),
             offsets,
             &self.y_all.as_slice()[..kt],
-            MatMut::from(&mut self.t_all).left(r),
+            self.t_all.as_mut_slice(),
         );
         gemm(
             1.0,
@@ -858,17 +933,19 @@ impl Hierarchy {
         // Q̇ = Zᵀ V (shares q̇_i = Z_iᵀ v_i), U = Żᵀ V (u_i = Ż_iᵀ v_i).
         let offsets = &self.stack.offsets[..nl];
         block_diagonal_product(
-            self.stack.zt_ref(),
+            n,
+            self.stack.zt.as_slice(),
             offsets,
             &self.v_all.as_slice()[..kk],
-            MatMut::from(&mut self.qd_all).left(nl),
+            self.qd_all.as_mut_slice(),
         );
         if per_level {
             block_diagonal_product(
-                self.stack.zdt_ref(),
+                n,
+                self.stack.zdt.as_slice(),
                 offsets,
                 &self.v_all.as_slice()[..kk],
-                MatMut::from(&mut self.u_all).left(nl),
+                self.u_all.as_mut_slice(),
             );
         } else {
             self.coupling_velocities(minv, mdot, kk, nl)?;
@@ -923,9 +1000,10 @@ impl Hierarchy {
         }
         // r_i = Z_i T_i (stacked).
         block_diagonal_dots(
-            self.stack.zt_ref(),
+            n,
+            self.stack.zt.as_slice(),
             &self.stack.offsets[..nl],
-            MatRef::from(&self.t_all).left(nl),
+            self.t_all.as_slice(),
             &mut self.y_all.as_mut_slice()[..kk],
         );
         for (i, lvl) in self
@@ -1231,20 +1309,14 @@ impl Projector {
 }
 
 /// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` (column `c`: `N_c −= x_c z`, `Ṅ_c −= x_c b + b_c x`)
-/// on column-major `n × n` storage, `n = z.len()`. Fully unrolled for the common robot
-/// sizes (`n ≤ 8`), where loop control over a runtime `n` costs several times the
-/// arithmetic.
+/// on column-major `n × n` storage, `n = z.len()` (unrolled for `n ≤ 8`, see
+/// `by_size!`).
 fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], b: &[f64]) {
-    match z.len() {
-        2 => remove_rank_one_sized::<2>(nm, ndm, z, x, b),
-        3 => remove_rank_one_sized::<3>(nm, ndm, z, x, b),
-        4 => remove_rank_one_sized::<4>(nm, ndm, z, x, b),
-        5 => remove_rank_one_sized::<5>(nm, ndm, z, x, b),
-        6 => remove_rank_one_sized::<6>(nm, ndm, z, x, b),
-        7 => remove_rank_one_sized::<7>(nm, ndm, z, x, b),
-        8 => remove_rank_one_sized::<8>(nm, ndm, z, x, b),
-        n => remove_rank_one_loops(n, nm, ndm, z, x, b),
-    }
+    by_size!(
+        z.len(),
+        remove_rank_one_sized,
+        remove_rank_one_loops(nm, ndm, z, x, b)
+    )
 }
 
 #[inline(never)]

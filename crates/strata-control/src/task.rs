@@ -277,6 +277,10 @@ impl Task for JointCombination {
         // x = W q, column by column of W (contiguous).
         let q = data.q();
         let m = self.weights.nrows();
+        if m == 1 {
+            x[0] = strata_linalg::strided::dot(self.weights.as_slice(), q.as_slice());
+            return Ok(());
+        }
         x[..m].fill(0.0);
         for (wc, &qc) in self.weights.as_slice().chunks(m.max(1)).zip(q.as_slice()) {
             for (xr, w) in x[..m].iter_mut().zip(wc) {
