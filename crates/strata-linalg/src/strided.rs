@@ -500,6 +500,60 @@ fn gemm_blocked(
     if m == 0 || n == 0 {
         return Ok(());
     }
+    if op_a == Op::N && op_b == Op::N && m == k {
+        // A square `a` of a small robot's size (M, C, M⁻¹, the projectors) times any
+        // number of columns: the whole column in registers, every loop unrolled.
+        by_size!(
+            m,
+            gemm_square(alpha, a, b, beta, &mut c),
+            gemm_general(alpha, a, op_a, b, op_b, beta, &mut c, m, k, n)
+        );
+        return Ok(());
+    }
+    gemm_general(alpha, a, op_a, b, op_b, beta, &mut c, m, k, n);
+    Ok(())
+}
+
+/// Columns of `c = α a b + β c` for a square `a` of compile-time size `N`.
+#[inline(never)]
+fn gemm_square<const N: usize>(
+    alpha: f64,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    beta: f64,
+    c: &mut MatMut<'_>,
+) {
+    let lda = a.ld;
+    for j in 0..c.ncols {
+        let bj: &[f64; N] = b.data[j * b.ld..j * b.ld + N]
+            .try_into()
+            .expect("N entries");
+        let mut acc = [0.0; N];
+        for (l, &x) in bj.iter().enumerate() {
+            let al: &[f64; N] = a.data[l * lda..l * lda + N].try_into().expect("N entries");
+            for t in 0..N {
+                acc[t] += al[t] * x;
+            }
+        }
+        store_block(c, 0, j, alpha, beta, &acc);
+    }
+}
+
+/// [`gemm_blocked`] after the checks, for any shape.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn gemm_general(
+    alpha: f64,
+    a: MatRef<'_>,
+    op_a: Op,
+    b: MatRef<'_>,
+    op_b: Op,
+    beta: f64,
+    c: &mut MatMut<'_>,
+    m: usize,
+    k: usize,
+    n: usize,
+) {
     if n == 1 && op_b == Op::N {
         // Matrix–vector products, the most frequent call in a control step: lean paths
         // without the column-pair machinery.
@@ -508,10 +562,10 @@ fn gemm_blocked(
             Op::N => {
                 let mut r0 = 0;
                 while r0 + 8 <= m {
-                    gemv_block::<8>(alpha, a, x, beta, &mut c, r0);
+                    gemv_block::<8>(alpha, a, x, beta, c, r0);
                     r0 += 8;
                 }
-                by_height!(m - r0, gemv_block(alpha, a, x, beta, &mut c, r0));
+                by_height!(m - r0, gemv_block(alpha, a, x, beta, c, r0));
             }
             Op::T => {
                 for (i, yi) in c.data[..m].iter_mut().enumerate() {
@@ -519,7 +573,7 @@ fn gemm_blocked(
                 }
             }
         }
-        return Ok(());
+        return;
     }
     match (op_a, op_b) {
         (Op::N, _) => {
@@ -527,14 +581,13 @@ fn gemm_blocked(
             // height: small products (the common case in a control step) take one pass.
             let mut r0 = 0;
             while r0 + 8 <= m {
-                gemm_block::<8>(alpha, a, b, op_b, beta, &mut c, k, r0);
+                gemm_block::<8>(alpha, a, b, op_b, beta, c, k, r0);
                 r0 += 8;
             }
-            by_height!(m - r0, gemm_block(alpha, a, b, op_b, beta, &mut c, k, r0));
+            by_height!(m - r0, gemm_block(alpha, a, b, op_b, beta, c, k, r0));
         }
-        (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, &mut c),
+        (Op::T, _) => gemm_dots(alpha, a, b, op_b, beta, c),
     }
-    Ok(())
 }
 
 /// Rows `r0..r0 + R` of the single column `c = α a x + β c`.
@@ -1102,6 +1155,35 @@ mod tests {
             let want = &b * a.clone().try_inverse().unwrap();
             assert!((x.view((1, 0), (7, n)) - &want).norm() < 1e-12 * want.norm());
             assert_eq!(x.row(0).norm(), 0.0);
+        }
+    }
+
+    #[test]
+    fn square_products_at_every_unrolled_size() {
+        // `a` square (2..=8 take the unrolled kernel, 9 the general one), stored with a
+        // leading dimension larger than its rows; β = 0 and β ≠ 0.
+        for s in 2..=9 {
+            for n in [1, 2, 5] {
+                let big = rnd(s + 3, s, 11);
+                let a = MatRef::from(&big).top(s);
+                let b = rnd(s, n, 12);
+                for beta in [0.0, -2.0] {
+                    let c0 = rnd(s, n, 13);
+                    let mut c = c0.clone();
+                    gemm(
+                        0.5,
+                        a,
+                        Op::N,
+                        MatRef::from(&b),
+                        Op::N,
+                        beta,
+                        MatMut::from(&mut c),
+                    )
+                    .unwrap();
+                    let want = big.rows(0, s) * &b * 0.5 + &c0 * beta;
+                    assert!((&c - &want).norm() < 1e-13, "s = {s}, n = {n}, β = {beta}");
+                }
+            }
         }
     }
 
