@@ -754,15 +754,26 @@ impl Hierarchy {
         let r = self.levels.len();
         let ldf = self.f_all.nrows();
         for (i, lvl) in self.levels.iter().enumerate() {
-            gemm(
-                1.0,
-                MatRef::from(&lvl.jt),
-                Op::N,
-                MatRef::from(&self.f_all.as_slice()[i * ldf..i * ldf + lvl.m]),
-                Op::N,
-                0.0,
-                MatMut::from(&mut self.s_all.as_mut_slice()[i * n..i * n + n]),
-            )?;
+            let (f, s) = (
+                &self.f_all.as_slice()[i * ldf..i * ldf + lvl.m],
+                &mut self.s_all.as_mut_slice()[i * n..i * n + n],
+            );
+            if lvl.m == 1 {
+                // (A scalar task: its one column scaled, without the product's set-up.)
+                for (si, &ji) in s.iter_mut().zip(&lvl.jt.as_slice()[..n]) {
+                    *si = f[0] * ji;
+                }
+            } else {
+                gemm(
+                    1.0,
+                    MatRef::from(&lvl.jt),
+                    Op::N,
+                    MatRef::from(f),
+                    Op::N,
+                    0.0,
+                    MatMut::from(s),
+                )?;
+            }
         }
         // r_i = Z_i s_i (stacked), then T_i = X_iᵀ r_i.
         let kt: usize = self.levels.iter().map(|l| l.rank).sum();
