@@ -1735,6 +1735,7 @@ fn remaining_basis(
 }
 
 /// `A ← (A + Aᵀ)/2` for a square block.
+#[inline]
 fn symmetrize(mut a: MatMut<'_>) {
     let d = a.nrows();
     for c in 0..d {

@@ -81,7 +81,6 @@ pub struct FramePosition {
     name: String,
     frame: usize,
     axes: Vec<usize>,
-    jac: Matrix6xX<f64>,
 }
 
 impl FramePosition {
@@ -97,7 +96,6 @@ impl FramePosition {
             name: format!("{frame_name}.position"),
             frame: frame(model, frame_name)?,
             axes: axes.to_vec(),
-            jac: Matrix6xX::zeros(model.nv()),
         })
     }
 }
@@ -117,27 +115,30 @@ impl Task for FramePosition {
         mut j: DMatrixViewMut<'_, f64>,
         mut jd: DMatrixViewMut<'_, f64>,
     ) -> Result<()> {
-        let p = frame_placement(model, data, self.frame).translation;
-        frame_jacobian(
-            model,
-            data,
-            self.frame,
-            ReferenceFrame::LocalWorldAligned,
-            &mut self.jac,
-        )?;
+        let f = self.frame;
+        let p = frame_placement(model, data, f).translation;
+        let p_dot = lin(&frame_velocity(model, data, f));
         for (r, &a) in self.axes.iter().enumerate() {
             x[r] = p[a];
-            j.row_mut(r).copy_from(&self.jac.row(a));
         }
-        frame_jacobian_dot(
-            model,
-            data,
-            self.frame,
-            ReferenceFrame::LocalWorldAligned,
-            &mut self.jac,
-        )?;
-        for (r, &a) in self.axes.iter().enumerate() {
-            jd.row_mut(r).copy_from(&self.jac.row(a));
+        // Rows of the local-world-aligned Jacobian: only the joints supporting the
+        // frame have non-zero columns, the linear part of their twists shifted to `p`
+        // (and its time derivative), written straight into the rows.
+        for c in 0..j.ncols() {
+            j.column_mut(c).as_mut_slice().fill(0.0);
+            jd.column_mut(c).as_mut_slice().fill(0.0);
+        }
+        let support = match model.frames()[f].body {
+            Some(body) => model.support(body),
+            None => &[],
+        };
+        for &k in support {
+            let col = point_jacobian_column(data, k, &p);
+            let col_dot = point_jacobian_column_dot(data, k, &p, &p_dot);
+            for (r, &a) in self.axes.iter().enumerate() {
+                j[(r, k)] = col[a];
+                jd[(r, k)] = col_dot[a];
+            }
         }
         Ok(())
     }

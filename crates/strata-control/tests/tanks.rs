@@ -365,3 +365,66 @@ fn gains_change_between_steps_with_validation() {
     c.set_target(1, 0, &[1.0]).unwrap();
     assert!(c.set_target(1, 0, &[1.0, 2.0]).is_err());
 }
+
+/// The position task's `J` and `J̇` are the chosen linear rows of the dynamics crate's
+/// local-world-aligned frame Jacobian and its derivative (which the Pinocchio
+/// cross-check covers), on a 3-D arm and a branched tree at random moving states.
+#[test]
+fn position_task_rows_match_the_frame_jacobian() {
+    let robot = |rel: &str, locks: &[&str]| {
+        let path = format!("{}/../../robots/{rel}", env!("CARGO_MANIFEST_DIR"));
+        let locks: Vec<(String, f64)> = locks.iter().map(|j| (j.to_string(), 0.0)).collect();
+        strata_dynamics::Model::from_urdf_file_with_locks(&path, &locks).unwrap()
+    };
+    let panda = robot(
+        "third_party/panda/panda.urdf",
+        &["panda_finger_joint1", "panda_finger_joint2"],
+    );
+    let tree = robot("tree8/tree8.urdf", &[]);
+    let mut rng = Rng(21);
+    for (model, frame, axes) in [
+        (&panda, "panda_hand_tcp", &[0usize, 1, 2][..]),
+        (&panda, "panda_link4", &[2, 0][..]),
+        (&tree, "left_tip", &[1][..]),
+        (&tree, "right_tip", &[0, 2][..]),
+    ] {
+        let n = model.nv();
+        let f = model.frame_index(frame).unwrap();
+        let mut task = FramePosition::new(model, frame, axes).unwrap();
+        let mut data = strata_dynamics::Data::new(model);
+        let mut full = nalgebra::Matrix6xX::zeros(n);
+        for _ in 0..20 {
+            let q = DVector::from_fn(n, |_, _| 1.5 * rng.f());
+            let qd = DVector::from_fn(n, |_, _| rng.f());
+            strata_dynamics::update_kinematics(model, &mut data, &q, &qd).unwrap();
+            let m = axes.len();
+            let (mut j, mut jd) = (
+                DMatrix::from_element(m, n, 7.0),
+                DMatrix::from_element(m, n, 7.0),
+            );
+            let mut x = vec![0.0; m];
+            task.evaluate(
+                model,
+                &data,
+                &mut x,
+                j.columns_mut(0, n),
+                jd.columns_mut(0, n),
+            )
+            .unwrap();
+            let p = strata_dynamics::frame_placement(model, &data, f).translation;
+            let lwa = strata_dynamics::ReferenceFrame::LocalWorldAligned;
+            strata_dynamics::frame_jacobian(model, &data, f, lwa, &mut full).unwrap();
+            for (r, &a) in axes.iter().enumerate() {
+                assert_eq!(x[r], p[a]);
+                assert!((j.row(r) - full.row(a)).norm() < 1e-12, "{frame} J row {a}");
+            }
+            strata_dynamics::frame_jacobian_dot(model, &data, f, lwa, &mut full).unwrap();
+            for (r, &a) in axes.iter().enumerate() {
+                assert!(
+                    (jd.row(r) - full.row(a)).norm() < 1e-12,
+                    "{frame} J̇ row {a}"
+                );
+            }
+        }
+    }
+}

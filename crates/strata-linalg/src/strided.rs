@@ -817,6 +817,11 @@ pub fn gemm_tn_symmetric(
         b.ncols == m && b.nrows == a.nrows && c.nrows == m && c.ncols == m,
         "symmetric gemm: shapes",
     )?;
+    if m == 1 {
+        // (The Gram "matrix" of a scalar task.)
+        *c.at_mut(0, 0) = alpha * dot(a.col(0), b.col(0));
+        return Ok(());
+    }
     // Lower triangle in 2 × 2 blocks of dots (columns j, j + 1; rows i, i + 1 ≥ j): on a
     // diagonal block the entry above the diagonal is computed and dropped.
     let mut j = 0;
