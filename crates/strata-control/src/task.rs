@@ -562,16 +562,14 @@ impl Task for Manipulability {
         // s_k = ½ ∂det/∂q_k = Σ_j w_j · ∂_k J_j over the supporting joints j, where
         // ∂_k J_j = X(p) (S_k × S_j) [k strict ancestor of j] + (ω_j × Jp_k; 0), with X(p)
         // the shift of a world-origin twist to the point p and Jp_k the linear part of
-        // column k. With the wrench F_j = X(p)ᵀ w_j = (w_lin, w_ang + p × w_lin) and
-        // f · (a × b) = a · (b ×* f), both sums collapse to
-        //   s_k = S_k · Σ_{j below k} S_j ×* F_j + Jp_k · Σ_j w_lin,j × ω_j,
+        // column k. The pairing m₁ · (m₂ ×* f) is invariant under a change of reference
+        // point, so with the shifted twists S'_j = X(p) S_j (the Jacobian columns `col`)
+        // and the weights w_j themselves as wrenches at p, and f · (a × b) = a · (b ×* f),
+        // both sums collapse to
+        //   s_k = S'_k · Σ_{j below k} S'_j ×* w_j + Jp_k · Σ_j w_lin,j × ω_j,
         // one pass for the lever sum and one up the support; ṡ_k is the time derivative
-        // of the same expression.
-        let wrench = |w: &Vector6<f64>, p: &Vector3<f64>| -> Vector6<f64> {
-            let l = lin(w);
-            let n = ang(w) + p.cross(&l);
-            Vector6::new(l[0], l[1], l[2], n[0], n[1], n[2])
-        };
+        // of the same expression (Ṡ'_j = `col_dot`, which includes the motion of p).
+        //
         // v ×* f for a twist v = (v, ω) and a wrench f = (f, n): (ω × f, ω × n + v × f).
         let cross_force = |v: &Vector6<f64>, f: &Vector6<f64>| -> Vector6<f64> {
             let (vl, va, fl, fa) = (lin(v), ang(v), lin(f), ang(f));
@@ -587,12 +585,12 @@ impl Task for Manipulability {
             lever_dot += wd_lin.cross(&om) + w_lin.cross(&om_d);
         }
         // `support` runs from the frame's body up to the root: `below` collects
-        // Σ_{j below k} S_j ×* F_j on the way.
+        // Σ_{j below k} S'_j ×* w_j on the way.
         let (mut below, mut below_dot) = (Vector6::zeros(), Vector6::zeros());
         let mut m_dot = 0.0;
         for (c, &k) in support.iter().enumerate() {
-            let (s_k, sd_k) = (data.motion_subspace(k), data.motion_subspace_dot(k));
-            let (jp_k, jpd_k) = (lin(&self.col[c]), lin(&self.col_dot[c]));
+            let (s_k, sd_k) = (&self.col[c], &self.col_dot[c]);
+            let (jp_k, jpd_k) = (lin(s_k), lin(sd_k));
             let s = s_k.dot(&below) + jp_k.dot(&lever);
             let sd =
                 sd_k.dot(&below) + s_k.dot(&below_dot) + jpd_k.dot(&lever) + jp_k.dot(&lever_dot);
@@ -600,14 +598,8 @@ impl Task for Manipulability {
             jd_out[(0, k)] = sd;
             m_dot += s * data.qd()[k];
             let (w, wd) = (&self.weight[c], &self.weight_dot[c]);
-            let fk = wrench(w, &p);
-            let mut fk_dot = wrench(wd, &p);
-            let pd_w = p_dot.cross(&lin(w));
-            for i in 0..3 {
-                fk_dot[3 + i] += pd_w[i];
-            }
-            below += cross_force(s_k, &fk);
-            below_dot += cross_force(sd_k, &fk) + cross_force(s_k, &fk_dot);
+            below += cross_force(s_k, w);
+            below_dot += cross_force(sd_k, w) + cross_force(s_k, wd);
         }
         // m = sqrt(det + δ²): ∂m = s/m, ṁ = Σ s_l q̇_l / m, d/dt (s_k/m) = ṡ_k/m − s_k ṁ/m².
         m_dot /= m;
