@@ -463,6 +463,31 @@ fn pivoted_cholesky(
         ls[0] = piv.sqrt();
         return 1;
     }
+    if d == 2 {
+        // Two-dimensional tasks (a planar position) written out, with the general
+        // path's operations in its order.
+        let (g00, g10, g11) = (gs[0], gs[1], gs[1 + ldg]);
+        let (best, other, piv, rest) = if g11 > g00 {
+            (1, 0, g11, g00)
+        } else {
+            (0, 1, g00, g11)
+        };
+        if piv.is_nan() || piv <= tol {
+            return 0;
+        }
+        let s = piv.sqrt();
+        let l10 = g10 * (1.0 / s);
+        (perm[0], perm[1]) = (best, other);
+        ls[0] = s;
+        ls[ldl] = 0.0;
+        let piv2 = rest - l10 * l10;
+        if piv2.is_nan() || piv2 <= tol {
+            return 1;
+        }
+        ls[1] = l10;
+        ls[1 + ldl] = piv2.sqrt();
+        return 2;
+    }
     // Work on a copy of the block in `l` (lower triangle only), permuting as we go.
     for c in 0..d {
         perm[c] = c;
