@@ -1324,34 +1324,44 @@ impl Projector {
             MatRef::from(&lvl.xt).left(k),
             MatRef::from(&lvl.zdt).left(k),
         );
+        let n = self.n.nrows();
+        if k == 1 {
+            // (Rank one, the common case: `Λ̇` is a scalar and `B = Żᵀ − ½ λ̇ Xᵀ` is formed
+            // inside the update.)
+            let h = 0.5 * lvl.lamdot[(0, 0)];
+            let (nm, ndm) = (self.n.as_mut_slice(), self.ndot.as_mut_slice());
+            remove_rank_one(
+                nm,
+                ndm,
+                &zt.col(0)[..n],
+                &xt.col(0)[..n],
+                &zdt.col(0)[..n],
+                h,
+            );
+            return Ok(());
+        }
         let mut b = MatMut::from(&mut self.b).left(k);
         b.copy_from(zdt)?;
-        // (Rank one, the common case: `Λ̇` is a scalar.)
-        if k == 1 {
-            strided::axpy(-0.5 * lvl.lamdot[(0, 0)], xt.col(0), b.col_mut(0));
-        } else {
-            let lamdot = MatRef::from(&lvl.lamdot).block(0, 0, k, k);
-            gemm(-0.5, xt, Op::N, lamdot, Op::N, 1.0, b)?;
-        }
+        let lamdot = MatRef::from(&lvl.lamdot).block(0, 0, k, k);
+        gemm(-0.5, xt, Op::N, lamdot, Op::N, 1.0, b)?;
         let b = MatRef::from(&self.b).left(k);
-        let n = self.n.nrows();
         let (nm, ndm) = (self.n.as_mut_slice(), self.ndot.as_mut_slice());
         for l in 0..k {
             let (z, x, b) = (&zt.col(l)[..n], &xt.col(l)[..n], &b.col(l)[..n]);
-            remove_rank_one(nm, ndm, z, x, b);
+            remove_rank_one(nm, ndm, z, x, b, 0.0);
         }
         Ok(())
     }
 }
 
-/// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` (column `c`: `N_c −= x_c z`, `Ṅ_c −= x_c b + b_c x`)
-/// on column-major `n × n` storage, `n = z.len()` (unrolled for `n ≤ 8`, see
-/// `by_size!`).
-fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], b: &[f64]) {
+/// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` with `b = y − h x` (column `c`: `N_c −= x_c z`,
+/// `Ṅ_c −= x_c b + b_c x`) on column-major `n × n` storage, `n = z.len()` (unrolled for
+/// `n ≤ 8`, see `by_size!`).
+fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], y: &[f64], h: f64) {
     by_size!(
         z.len(),
         remove_rank_one_sized,
-        remove_rank_one_loops(nm, ndm, z, x, b)
+        remove_rank_one_loops(nm, ndm, z, x, y, h)
     )
 }
 
@@ -1361,9 +1371,10 @@ fn remove_rank_one_sized<const N: usize>(
     ndm: &mut [f64],
     z: &[f64],
     x: &[f64],
-    b: &[f64],
+    y: &[f64],
+    h: f64,
 ) {
-    remove_rank_one_loops(N, nm, ndm, z, x, b)
+    remove_rank_one_loops(N, nm, ndm, z, x, y, h)
 }
 
 #[inline(always)]
@@ -1373,16 +1384,17 @@ fn remove_rank_one_loops(
     ndm: &mut [f64],
     z: &[f64],
     x: &[f64],
-    b: &[f64],
+    y: &[f64],
+    h: f64,
 ) {
     let (nm, ndm) = (&mut nm[..n * n], &mut ndm[..n * n]);
-    let (z, x, b) = (&z[..n], &x[..n], &b[..n]);
+    let (z, x, y) = (&z[..n], &x[..n], &y[..n]);
     for c in 0..n {
-        let (xc, bc) = (x[c], b[c]);
+        let (xc, bc) = (x[c], y[c] - h * x[c]);
         let (nc, ndc) = (&mut nm[c * n..c * n + n], &mut ndm[c * n..c * n + n]);
         for r in 0..n {
             nc[r] -= xc * z[r];
-            ndc[r] -= xc * b[r] + bc * x[r];
+            ndc[r] -= xc * (y[r] - h * x[r]) + bc * x[r];
         }
     }
 }
@@ -1777,7 +1789,7 @@ mod tests {
     use super::*;
 
     /// The unrolled projector update (every size it covers) and the runtime-size loop
-    /// compute `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ`.
+    /// compute `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` with `b = y − h x`.
     #[test]
     fn projector_update_at_every_size() {
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
@@ -1789,15 +1801,17 @@ mod tests {
         };
         for n in 1..=10 {
             let vecs: Vec<Vec<f64>> = (0..3).map(|_| (0..n).map(|_| next()).collect()).collect();
-            let (z, x, b) = (&vecs[0], &vecs[1], &vecs[2]);
+            let (z, x, y) = (&vecs[0], &vecs[1], &vecs[2]);
             let start: Vec<f64> = (0..n * n).map(|_| next()).collect();
             let (mut nm, mut ndm) = (start.clone(), start.clone());
-            remove_rank_one(&mut nm, &mut ndm, z, x, b);
+            let h = 0.3;
+            remove_rank_one(&mut nm, &mut ndm, z, x, y, h);
             for c in 0..n {
                 for r in 0..n {
                     let i = r + c * n;
+                    let (br, bc) = (y[r] - h * x[r], y[c] - h * x[c]);
                     assert_eq!(nm[i], start[i] - x[c] * z[r], "n = {n}, N({r}, {c})");
-                    assert_eq!(ndm[i], start[i] - (x[c] * b[r] + b[c] * x[r]), "n = {n}");
+                    assert_eq!(ndm[i], start[i] - (x[c] * br + bc * x[r]), "n = {n}");
                 }
             }
         }
