@@ -1578,6 +1578,11 @@ fn level_basis(
     if k == 0 {
         return Ok(());
     }
+    if k == 1 && !ctx.batched {
+        if let Some(pj) = proj {
+            return rank_one_level(lvl, kind, remaining, pj);
+        }
+    }
     // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ.
     let unit_rows = kind == BasisKind::Remaining || lvl.is_selection;
     let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
@@ -1684,6 +1689,96 @@ fn level_basis(
         }
         symmetrize(ld);
         pj.remove(lvl, k)?;
+    }
+    Ok(())
+}
+
+/// The rest of [`level_basis`] for a level of rank one in per-level mode (four of the
+/// paper's five levels): the same quantities with scalar `Λ`, `Λ̇` and without the
+/// general path's block views, in the same order of operations (bit for bit the general
+/// path's results up to `n = 8`, where its single-entry products are sequential sums).
+fn rank_one_level(
+    lvl: &mut LevelDecoupling,
+    kind: BasisKind,
+    remaining: usize,
+    pj: &mut Projector,
+) -> Result<()> {
+    let n = pj.n.nrows();
+    let p = lvl.perm[0];
+    let unit = kind == BasisKind::Remaining || lvl.is_selection;
+    let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
+    let c = match kind {
+        BasisKind::Remaining => p,
+        BasisKind::Projected => lvl.selection.get(p).copied().unwrap_or(0),
+    };
+    lvl.unit_cols[0] = c;
+    lvl.jpd_zero = jpdot_zero;
+    lvl.jd_nonzero = false;
+    // Zᵀ = column p of Wᵀ, J_pᵀ, J̇_pᵀ; Xᵀ = Zᵀ / λ with λ = L₀₀².
+    let inv = 1.0 / (lvl.lam_chol[(0, 0)] * lvl.lam_chol[(0, 0)]);
+    {
+        let (z, x, w) = (
+            &mut lvl.zt.as_mut_slice()[..n],
+            &mut lvl.xt.as_mut_slice()[..n],
+            &lvl.wt.as_slice()[p * n..p * n + n],
+        );
+        z.copy_from_slice(w);
+        for (xi, &zi) in x.iter_mut().zip(w) {
+            *xi = zi * inv;
+        }
+    }
+    let jpt = &mut lvl.jpt.as_mut_slice()[..n];
+    match kind {
+        BasisKind::Projected => {
+            jpt.copy_from_slice(&lvl.jt.as_slice()[p * n..p * n + n]);
+            if !jpdot_zero {
+                lvl.jpdt.as_mut_slice()[..n].copy_from_slice(&lvl.jdt.as_slice()[p * n..p * n + n]);
+            }
+        }
+        BasisKind::Remaining => {
+            jpt.fill(0.0);
+            jpt[p] = 1.0;
+        }
+    }
+    // Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ (a column of Ṅ for a unit row).
+    if unit {
+        lvl.zdt.as_mut_slice()[..n].copy_from_slice(pj.ndot.column(c).as_slice());
+    } else {
+        let mut zdt = MatMut::from(&mut lvl.zdt).left(1);
+        let jpt = MatRef::from(&lvl.jpt).left(1);
+        gemm(
+            1.0,
+            MatRef::from(&pj.ndot),
+            Op::N,
+            jpt,
+            Op::N,
+            0.0,
+            zdt.reborrow(),
+        )?;
+        if !jpdot_zero {
+            let jpdt = MatRef::from(&lvl.jpdt).left(1);
+            gemm(1.0, MatRef::from(&pj.n), Op::N, jpdt, Op::N, 1.0, zdt)?;
+        }
+    }
+    if 1 < remaining {
+        // λ̇ = ż · j_p + z · j̇_p (sequential sums, as the general path's single-entry
+        // products), then the lower levels' N and Ṅ.
+        let (z, zd, jp, jpd) = (
+            &lvl.zt.as_slice()[..n],
+            &lvl.zdt.as_slice()[..n],
+            &lvl.jpt.as_slice()[..n],
+            &lvl.jpdt.as_slice()[..n],
+        );
+        let mut lamdot = if unit {
+            zd[c]
+        } else {
+            zd.iter().zip(jp).fold(0.0, |acc, (a, b)| acc + a * b)
+        };
+        if !jpdot_zero {
+            lamdot += z.iter().zip(jpd).fold(0.0, |acc, (a, b)| acc + a * b);
+        }
+        lvl.lamdot[(0, 0)] = lamdot;
+        pj.remove(lvl, 1)?;
     }
     Ok(())
 }
