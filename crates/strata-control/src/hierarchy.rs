@@ -955,10 +955,17 @@ impl Hierarchy {
             let k = lvl.rank;
             let y = &self.y_all.as_slice()[off..off + k];
             let v = &mut lvl.v.as_mut_slice()[..k];
-            v.copy_from_slice(y);
-            let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
-            strided::cholesky_solve_in_place(l, MatMut::from(&mut *v))?;
-            lvl.kinetic = 0.5 * strided::dot(v, y);
+            if k == 1 {
+                // (Scalar Λ = L₀₀², as the solve would do it.)
+                let l = lvl.lam_chol[(0, 0)];
+                v[0] = y[0] / (l * l);
+                lvl.kinetic = 0.5 * (v[0] * y[0]);
+            } else {
+                v.copy_from_slice(y);
+                let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
+                strided::cholesky_solve_in_place(l, MatMut::from(&mut *v))?;
+                lvl.kinetic = 0.5 * strided::dot(v, y);
+            }
             if !per_level {
                 let ld = self.v_blk.nrows();
                 self.v_blk.as_mut_slice()[off + i * ld..off + i * ld + k].copy_from_slice(v);
