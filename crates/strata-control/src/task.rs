@@ -320,12 +320,14 @@ fn ang(v: &Vector6<f64>) -> Vector3<f64> {
     Vector3::new(v[3], v[4], v[5])
 }
 
+/// A row-major `R × R` matrix of compile-time size.
+type Square<const R: usize> = [[f64; R]; R];
+
 /// Adjugate `P = adj(A)` of the symmetric `R × R` matrix `a`, its time derivative along
 /// `ȧ`, and `det A`. Closed form for `R ≤ 3` (exact through singularities: the cofactors
 /// are products of two entries, differentiated by the product rule); for `R > 3` via
 /// Cholesky (`det·A⁻¹`), with zero adjugate where `A` is singular. `scratch` is an
 /// `R × R` buffer.
-type Square<const R: usize> = [[f64; R]; R];
 fn adjugate_and_derivative<const R: usize>(
     a: &Square<R>,
     adot: &Square<R>,

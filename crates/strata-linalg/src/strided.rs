@@ -895,7 +895,7 @@ pub fn cholesky_in_place(a: MatMut<'_>, tol: f64) -> Result<()> {
     )
 }
 
-/// [`cholesky_loops`] for a compile-time size `N` (fully unrolled).
+/// [`cholesky_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
 #[inline(never)]
 fn cholesky_sized<const N: usize>(data: &mut [f64], ld: usize, tol: f64) -> Result<()> {
     cholesky_loops(N, data, ld, tol)
@@ -953,7 +953,7 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
     Ok(())
 }
 
-/// [`cholesky_solve_loops`] for a compile-time size `N` (fully unrolled).
+/// [`cholesky_solve_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
 #[inline(never)]
 fn cholesky_solve_sized<const N: usize>(l: MatRef<'_>, b: &mut MatMut<'_>) {
     cholesky_solve_loops(N, l, b)
@@ -1085,7 +1085,7 @@ pub fn cholesky_inverse(l: MatRef<'_>, out: MatMut<'_>) -> Result<()> {
     Ok(())
 }
 
-/// [`cholesky_inverse_loops`] for a compile-time size `N` (fully unrolled).
+/// [`cholesky_inverse_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
 #[inline(never)]
 fn cholesky_inverse_sized<const N: usize>(x: &mut [f64], ld: usize, ls: &[f64], ldl: usize) {
     cholesky_inverse_loops(N, x, ld, ls, ldl)
