@@ -335,6 +335,20 @@ impl LevelState {
     }
 }
 
+/// `y ← x` on the contiguous storage (nalgebra's generic vector copy costs several times
+/// the copy at a task's dimensions).
+fn copy(y: &mut DVector<f64>, x: &DVector<f64>) {
+    y.as_mut_slice().copy_from_slice(x.as_slice());
+}
+
+/// `y ← y + a x` on the contiguous storage (the same sums as nalgebra's
+/// `y.axpy(a, x, 1.0)`).
+fn add_scaled(y: &mut DVector<f64>, a: f64, x: &DVector<f64>) {
+    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
+        *yi += a * xi;
+    }
+}
+
 /// The vector [`LevelState::apply_damping`] multiplies.
 #[derive(Clone, Copy)]
 enum Which {
@@ -881,14 +895,16 @@ impl Controller {
                     got: v.len(),
                 });
             }
-            if !v.iter().all(|x| x.is_finite()) {
+            if !v.as_slice().iter().all(|x| x.is_finite()) {
                 return Err(ControlError::NonFinite { what });
             }
         }
         let (model, data) = (&self.model, &mut self.data);
         // Kinematics, M, C, Ṁ and g in one pass (composite inertias computed once).
         dynamics::compute_all_terms(model, data, q, qd)?;
-        self.chol.copy_from(&data.mass_matrix);
+        self.chol
+            .as_mut_slice()
+            .copy_from_slice(data.mass_matrix.as_slice());
         let mass_scale = (0..n).map(|i| self.chol[(i, i)]).fold(0.0, f64::max);
         strided::cholesky_in_place(
             MatMut::from(&mut self.chol),
@@ -976,8 +992,15 @@ impl Controller {
                 0.0,
                 MatMut::from(&mut lvl.kappa),
             )?;
-            lvl.w.copy_from(&lvl.x_dot);
-            lvl.w -= &lvl.kappa;
+            for ((w, xd), k) in lvl
+                .w
+                .as_mut_slice()
+                .iter_mut()
+                .zip(lvl.x_dot.as_slice())
+                .zip(lvl.kappa.as_slice())
+            {
+                *w = xd - k;
+            }
             if let Some(zeta) = lvl.damping_ratio {
                 let phi = hl
                     .task_inverse_inertia()
@@ -1009,7 +1032,7 @@ impl Controller {
             lvl.error = err2.sqrt();
             // Potential and gradient at the coordinates the force uses.
             let coords = if lvl.tanked { &lvl.x_hat } else { &lvl.x };
-            lvl.diff.fill(0.0);
+            lvl.diff.as_mut_slice().fill(0.0);
             for b in &lvl.blocks {
                 if b.potential == PotentialKind::Quadratic {
                     for a in 0..b.dim {
@@ -1065,12 +1088,14 @@ impl Controller {
                     }
                 }
                 lvl.deviation = lvl.tmp_m2.norm();
-                lvl.w_hat.copy_from(&lvl.w);
-                lvl.w_hat.axpy(lvl.drift_gain, &lvl.tmp_m2, 1.0);
+                copy(&mut lvl.w_hat, &lvl.w);
+                add_scaled(&mut lvl.w_hat, lvl.drift_gain, &lvl.tmp_m2);
                 // flow(β) = κᵀDκ + β ŵᵀ(Dκ − ∇V)
                 lvl.apply_damping(Which::Kappa)?;
                 let base = lvl.kappa.dot(&lvl.tmp_m);
-                lvl.tmp_m -= &lvl.grad;
+                for (t, g) in lvl.tmp_m.as_mut_slice().iter_mut().zip(lvl.grad.as_slice()) {
+                    *t -= g;
+                }
                 let c = lvl.w_hat.dot(&lvl.tmp_m);
                 base_sum += base;
                 c_sum += c;
@@ -1085,7 +1110,7 @@ impl Controller {
                 }
             } else {
                 lvl.deviation = 0.0;
-                lvl.w_hat.copy_from(&lvl.w);
+                copy(&mut lvl.w_hat, &lvl.w);
                 lvl.beta = 1.0;
             }
         }
@@ -1100,7 +1125,9 @@ impl Controller {
             }
         }
         // Pass 2: x̂̇, forces, projected torques, tank flows.
-        self.tau.copy_from(&data.gravity_torque);
+        self.tau
+            .as_mut_slice()
+            .copy_from_slice(data.gravity_torque.as_slice());
         // Uniform, workless scaling of τ_μ near algorithmic singularities (see
         // ControllerConfig::coupling_limit).
         {
@@ -1124,24 +1151,23 @@ impl Controller {
                     1.0
                 }
             };
-            self.tau
-                .axpy(self.coupling_scale, self.hierarchy.tau_mu(), 1.0);
+            add_scaled(&mut self.tau, self.coupling_scale, self.hierarchy.tau_mu());
         }
         let mut flow_sum = 0.0;
         for (li, lvl) in self.levels.iter_mut().enumerate() {
             if lvl.tanked {
-                lvl.x_hat_dot.copy_from(&lvl.kappa);
-                lvl.x_hat_dot.axpy(lvl.beta, &lvl.w_hat, 1.0);
+                copy(&mut lvl.x_hat_dot, &lvl.kappa);
+                add_scaled(&mut lvl.x_hat_dot, lvl.beta, &lvl.w_hat);
             } else {
-                lvl.x_hat_dot.copy_from(&lvl.x_dot);
+                copy(&mut lvl.x_hat_dot, &lvl.x_dot);
             }
             // F = −∇V − D x̂̇   (x̂̇ = ẋ without tank)
             lvl.apply_damping(Which::XHatDot)?;
             for ((f, g), dx) in lvl
                 .force
                 .iter_mut()
-                .zip(lvl.grad.iter())
-                .zip(lvl.tmp_m.iter())
+                .zip(lvl.grad.as_slice())
+                .zip(lvl.tmp_m.as_slice())
             {
                 *f = -g - dx;
             }
@@ -1171,7 +1197,9 @@ impl Controller {
             lvl.tau_p
                 .as_mut_slice()
                 .copy_from_slice(self.hierarchy.projected(li));
-            self.tau += &lvl.tau_p;
+            for (t, p) in self.tau.as_mut_slice().iter_mut().zip(lvl.tau_p.as_slice()) {
+                *t += p;
+            }
         }
         if let Some(g) = &self.global {
             self.global_alpha = if self.global_energy >= g.max && flow_sum > 0.0 {
@@ -1182,7 +1210,7 @@ impl Controller {
             self.global_rate = (1.0 - self.global_alpha) * flow_sum;
         }
         // Residual level: damping of the remaining null-space motion, −d J̄ᵀ Z q̇_res.
-        self.tau_res.fill(0.0);
+        self.tau_res.as_mut_slice().fill(0.0);
         if let Some(res) = self.hierarchy.residual() {
             let k = res.rank();
             let zq = &mut self.scratch_k.as_mut_slice()[..k];
@@ -1213,7 +1241,7 @@ impl Controller {
                 0.0,
                 MatMut::from(&mut self.tau_res),
             )?;
-            self.tau += &self.tau_res;
+            add_scaled(&mut self.tau, 1.0, &self.tau_res);
         }
         if !self.tau.as_slice().iter().all(|x| x.is_finite()) {
             return Err(ControlError::Numerical("torque is not finite".into()));
