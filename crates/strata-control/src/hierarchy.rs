@@ -577,25 +577,6 @@ fn gather_unit(src: MatRef<'_>, cols: &[usize], mut dst: MatMut<'_>) {
     }
 }
 
-/// Calls `$sized::<N>(args)` with the compile-time size `N = $n` for `2 ≤ n ≤ 8`, else
-/// `$loops(n, args)`: the sized variants are the same `#[inline(always)]` loops with a
-/// constant bound, which the compiler unrolls (at the sizes of common robots, loop
-/// control over a runtime `n` costs several times the arithmetic).
-macro_rules! by_size {
-    ($n:expr, $sized:ident, $loops:ident($($arg:expr),*)) => {
-        match $n {
-            2 => $sized::<2>($($arg),*),
-            3 => $sized::<3>($($arg),*),
-            4 => $sized::<4>($($arg),*),
-            5 => $sized::<5>($($arg),*),
-            6 => $sized::<6>($($arg),*),
-            7 => $sized::<7>($($arg),*),
-            8 => $sized::<8>($($arg),*),
-            n => $loops(n, $($arg),*),
-        }
-    };
-}
-
 /// `out = A V` for `V` (`K × L`) block diagonal: column `i` of `out` (`n × L`,
 /// contiguous columns) is `Σ_c v[c] a_c` over the columns `c` of block `i` of `a`
 /// (`n × K`, contiguous columns, blocks at `offsets`), i.e. `A_i v_i`. (A dense product
@@ -608,10 +589,10 @@ fn block_diagonal_product(
     v: &[f64],
     out: &mut [f64],
 ) {
-    by_size!(
+    strata_linalg::by_size!(
         n,
-        block_diagonal_product_sized,
-        block_diagonal_product_loops(a, offsets, v, out)
+        block_diagonal_product_sized(a, offsets, v, out),
+        block_diagonal_product_loops(n, a, offsets, v, out)
     )
 }
 
@@ -658,10 +639,10 @@ fn block_diagonal_product_loops(
 /// contiguous columns), i.e. `r_i = A_iᵀ t_i` stacked (the off-diagonal blocks are never
 /// needed).
 fn block_diagonal_dots(n: usize, a: &[f64], offsets: &[(usize, usize)], t: &[f64], r: &mut [f64]) {
-    by_size!(
+    strata_linalg::by_size!(
         n,
-        block_diagonal_dots_sized,
-        block_diagonal_dots_loops(a, offsets, t, r)
+        block_diagonal_dots_sized(a, offsets, t, r),
+        block_diagonal_dots_loops(n, a, offsets, t, r)
     )
 }
 
@@ -1363,12 +1344,13 @@ impl Projector {
 
 /// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` with `b = y − h x` (column `c`: `N_c −= x_c z`,
 /// `Ṅ_c −= x_c b + b_c x`) on column-major `n × n` storage, `n = z.len()` (unrolled for
-/// `n ≤ 8`, see `by_size!`).
+/// `n ≤ 8`, see `strata_linalg::by_size!`).
 fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], y: &[f64], h: f64) {
-    by_size!(
-        z.len(),
-        remove_rank_one_sized,
-        remove_rank_one_loops(nm, ndm, z, x, y, h)
+    let n = z.len();
+    strata_linalg::by_size!(
+        n,
+        remove_rank_one_sized(nm, ndm, z, x, y, h),
+        remove_rank_one_loops(n, nm, ndm, z, x, y, h)
     )
 }
 

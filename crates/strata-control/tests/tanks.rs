@@ -228,6 +228,13 @@ fn invalid_gains_and_tanks_are_rejected() {
     assert!(e.contains("period"), "{e}");
 }
 
+/// A robot of the repository's `robots/` directory, with the given joints locked at 0.
+fn urdf_robot(rel: &str, locks: &[&str]) -> strata_dynamics::Model {
+    let path = format!("{}/../../robots/{rel}", env!("CARGO_MANIFEST_DIR"));
+    let locks: Vec<(String, f64)> = locks.iter().map(|j| (j.to_string(), 0.0)).collect();
+    strata_dynamics::Model::from_urdf_file_with_locks(&path, &locks).unwrap()
+}
+
 /// Largest relative errors of the manipulability's gradient `J` and of `J̇` against
 /// central differences, at 30 random states around `q0`.
 fn manipulability_fd_errors(
@@ -276,15 +283,10 @@ fn manipulability_fd_errors(
 
 #[test]
 fn manipulability_gradient_and_its_derivative_match_finite_differences() {
-    let robot = |rel: &str, locks: &[&str]| {
-        let path = format!("{}/../../robots/{rel}", env!("CARGO_MANIFEST_DIR"));
-        let locks: Vec<(String, f64)> = locks.iter().map(|j| (j.to_string(), 0.0)).collect();
-        strata_dynamics::Model::from_urdf_file_with_locks(&path, &locks).unwrap()
-    };
     let planar = builtin::paper_planar6();
     let fingers = ["panda_finger_joint1", "panda_finger_joint2"];
-    let panda = robot("third_party/panda/panda.urdf", &fingers);
-    let tree = robot("tree8/tree8.urdf", &[]);
+    let panda = urdf_robot("third_party/panda/panda.urdf", &fingers);
+    let tree = urdf_robot("tree8/tree8.urdf", &[]);
     let bent = |m: &strata_dynamics::Model| DVector::from_fn(m.nv(), |i, _| 0.3 + 0.2 * i as f64);
     // The paper's planar rows; a 3-D arm with the translational rows (3 × 3 adjugate) and
     // all six (the general Cholesky path); a branch of a tree, with rows of mixed kinds.
@@ -371,16 +373,11 @@ fn gains_change_between_steps_with_validation() {
 /// cross-check covers), on a 3-D arm and a branched tree at random moving states.
 #[test]
 fn position_task_rows_match_the_frame_jacobian() {
-    let robot = |rel: &str, locks: &[&str]| {
-        let path = format!("{}/../../robots/{rel}", env!("CARGO_MANIFEST_DIR"));
-        let locks: Vec<(String, f64)> = locks.iter().map(|j| (j.to_string(), 0.0)).collect();
-        strata_dynamics::Model::from_urdf_file_with_locks(&path, &locks).unwrap()
-    };
-    let panda = robot(
+    let panda = urdf_robot(
         "third_party/panda/panda.urdf",
         &["panda_finger_joint1", "panda_finger_joint2"],
     );
-    let tree = robot("tree8/tree8.urdf", &[]);
+    let tree = urdf_robot("tree8/tree8.urdf", &[]);
     let mut rng = Rng(21);
     for (model, frame, axes) in [
         (&panda, "panda_hand_tcp", &[0usize, 1, 2][..]),

@@ -391,9 +391,11 @@ pub fn axpy2(a0: f64, x0: &[f64], a1: f64, x1: &[f64], y: &mut [f64]) {
 }
 
 /// Calls `$sized::<N>(args)` with the compile-time size `N = $n` for `2 ≤ n ≤ 8`, else
-/// evaluates `$fallback`. The sized variants are the same `#[inline(always)]` loops with a
-/// constant bound, so the compiler unrolls them: at the sizes of common robots, loop
-/// control over a runtime `n` costs several times the arithmetic.
+/// evaluates `$fallback`. The sized variants are meant to be the same `#[inline(always)]`
+/// loops as the fallback with a constant bound, so the compiler unrolls them: at the
+/// sizes of common robots, loop control over a runtime `n` costs several times the
+/// arithmetic. (Exported for the decoupling kernels of `strata-control`.)
+#[macro_export]
 macro_rules! by_size {
     ($n:expr, $sized:ident($($arg:expr),*), $fallback:expr) => {
         match $n {
