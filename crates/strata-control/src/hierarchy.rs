@@ -603,7 +603,25 @@ fn block_diagonal_product_sized<const N: usize>(
     v: &[f64],
     out: &mut [f64],
 ) {
-    block_diagonal_product_loops(N, a, offsets, v, out)
+    // (Whole columns as arrays: one bounds check each, and no vector set-up for the
+    // one or two columns a block usually has.)
+    let col = |c: usize| -> &[f64; N] { a[c * N..c * N + N].try_into().expect("N entries") };
+    for (i, &(off, k)) in offsets.iter().enumerate() {
+        let o: &mut [f64; N] = (&mut out[i * N..i * N + N]).try_into().expect("N entries");
+        if k == 0 {
+            *o = [0.0; N];
+            continue;
+        }
+        let (a0, v0) = (col(off), v[off]);
+        let mut acc: [f64; N] = std::array::from_fn(|r| v0 * a0[r]);
+        for (c, &vc) in v.iter().enumerate().take(off + k).skip(off + 1) {
+            let ac = col(c);
+            for r in 0..N {
+                acc[r] += vc * ac[r];
+            }
+        }
+        *o = acc;
+    }
 }
 
 #[inline(always)]
@@ -653,7 +671,19 @@ fn block_diagonal_dots_sized<const N: usize>(
     t: &[f64],
     r: &mut [f64],
 ) {
-    block_diagonal_dots_loops(N, a, offsets, t, r)
+    let dot = |ac: &[f64; N], ti: &[f64; N]| -> f64 { (0..N).map(|l| ac[l] * ti[l]).sum() };
+    for (i, &(off, k)) in offsets.iter().enumerate() {
+        let ti: &[f64; N] = t[i * N..i * N + N].try_into().expect("N entries");
+        if k == 1 {
+            // (One column, the common case: without the loop, whose vectorised form
+            // costs several times this dot to set up.)
+            r[off] = dot(a[off * N..off * N + N].try_into().expect("N entries"), ti);
+            continue;
+        }
+        for c in off..off + k {
+            r[c] = dot(a[c * N..c * N + N].try_into().expect("N entries"), ti);
+        }
+    }
 }
 
 #[inline(always)]
@@ -1363,7 +1393,21 @@ fn remove_rank_one_sized<const N: usize>(
     y: &[f64],
     h: f64,
 ) {
-    remove_rank_one_loops(N, nm, ndm, z, x, y, h)
+    let arr = |v: &[f64]| -> [f64; N] { v[..N].try_into().expect("N entries") };
+    let (z, x, y) = (arr(z), arr(x), arr(y));
+    // b once (the loop form recomputes it per column; same values).
+    let b: [f64; N] = std::array::from_fn(|r| y[r] - h * x[r]);
+    for c in 0..N {
+        let (xc, bc) = (x[c], b[c]);
+        let nc: &mut [f64; N] = (&mut nm[c * N..c * N + N]).try_into().expect("N entries");
+        for r in 0..N {
+            nc[r] -= xc * z[r];
+        }
+        let ndc: &mut [f64; N] = (&mut ndm[c * N..c * N + N]).try_into().expect("N entries");
+        for r in 0..N {
+            ndc[r] -= xc * b[r] + bc * x[r];
+        }
+    }
 }
 
 #[inline(always)]
@@ -1871,6 +1915,44 @@ fn symmetrize(mut a: MatMut<'_>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The unrolled block-diagonal product and dots (every size they cover) equal the
+    /// runtime-size loops, for blocks of zero, one and several columns.
+    #[test]
+    fn block_diagonal_kernels_at_every_size() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let offsets = [(0, 2), (2, 1), (3, 0), (3, 3), (6, 1)];
+        let (kk, nl) = (7, offsets.len());
+        for n in 1..=10 {
+            let a: Vec<f64> = (0..n * kk).map(|_| next()).collect();
+            let v: Vec<f64> = (0..kk).map(|_| next()).collect();
+            let t: Vec<f64> = (0..n * nl).map(|_| next()).collect();
+            let (mut out, mut out_ref) = (vec![1.0; n * nl], vec![2.0; n * nl]);
+            block_diagonal_product(n, &a, &offsets, &v, &mut out);
+            block_diagonal_product_loops(n, &a, &offsets, &v, &mut out_ref);
+            assert_eq!(out, out_ref, "product, n = {n}");
+            let (mut r, mut r_ref) = (vec![1.0; kk], vec![2.0; kk]);
+            block_diagonal_dots(n, &a, &offsets, &t, &mut r);
+            block_diagonal_dots_loops(n, &a, &offsets, &t, &mut r_ref);
+            assert_eq!(r, r_ref, "dots, n = {n}");
+            for (i, &(off, k)) in offsets.iter().enumerate() {
+                for c in off..off + k {
+                    let d: f64 = (0..n).map(|l| a[c * n + l] * t[i * n + l]).sum();
+                    assert!((r[c] - d).abs() <= 1e-15, "dots, n = {n}, column {c}");
+                }
+                for row in 0..n {
+                    let p: f64 = (off..off + k).map(|c| v[c] * a[c * n + row]).sum();
+                    assert!((out[i * n + row] - p).abs() <= 1e-15, "product, n = {n}");
+                }
+            }
+        }
+    }
 
     /// The unrolled projector update (every size it covers) and the runtime-size loop
     /// compute `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` with `b = y − h x`.
