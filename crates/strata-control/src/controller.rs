@@ -267,6 +267,9 @@ pub struct LevelState {
     /// and whether `J`, `J̇` in the hierarchy already hold it.
     jacobian_constant: bool,
     jacobian_held: bool,
+    /// Whether the next step evaluates `J̇` (not on a level that took the remaining-space
+    /// basis, which never reads it; see [`Task::evaluate_jacobian`]).
+    rate_needed: bool,
     /// Modal damping design workspace, warm-started from the previous step's modes.
     damping_design: ModalDamping,
 }
@@ -356,6 +359,42 @@ enum Which {
     XHatDot,
 }
 
+/// Writes the coordinates, `J` and (with `rates`) `J̇` of one level's tasks into its
+/// state and decoupling slots; `held`: the level's constant Jacobians are already there.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_level(
+    model: &Model,
+    data: &Data,
+    tasks: &mut [Box<dyn Task>],
+    lvl: &mut LevelState,
+    hl: &mut crate::hierarchy::LevelDecoupling,
+    held: bool,
+    rates: bool,
+    li: usize,
+) -> Result<()> {
+    for (task, b) in tasks.iter_mut().zip(&lvl.blocks) {
+        let cl = task.coord_len();
+        let x = &mut lvl.x.as_mut_slice()[b.coord..b.coord + cl];
+        let (j, jd) = (hl.j.rows_mut(b.vel, b.dim), hl.jdot.rows_mut(b.vel, b.dim));
+        if held {
+            task.coordinates(model, data, x)?;
+        } else if rates {
+            task.evaluate(model, data, x, j, jd)?;
+        } else {
+            task.evaluate_jacobian(model, data, x, j, jd)?;
+        }
+    }
+    if !lvl.x.as_slice().iter().all(|v| v.is_finite())
+        || (!held && !hl.j.as_slice().iter().all(|v| v.is_finite()))
+    {
+        return Err(ControlError::Numerical(format!(
+            "level {} task evaluation is not finite",
+            li + 1
+        )));
+    }
+    Ok(())
+}
+
 /// A hierarchical impedance controller (classical, local tanks or global tank).
 #[derive(Debug)]
 pub struct Controller {
@@ -386,6 +425,8 @@ pub struct Controller {
     global_latched: Option<f64>,
     time: f64,
     initialised: bool,
+    /// Evaluate every level's `J̇`, also where the decoupling does not read it.
+    unused_rates: bool,
 }
 
 fn potential_kind(
@@ -636,6 +677,7 @@ impl Controller {
                 latched_beta: None,
                 jacobian_constant: spec.tasks.iter().all(|t| t.task.constant_jacobian()),
                 jacobian_held: false,
+                rate_needed: true,
                 damping_design,
             });
             specs.push(spec.tasks.into_iter().map(|t| t.task).collect::<Vec<_>>());
@@ -669,6 +711,7 @@ impl Controller {
             global_latched: None,
             time: 0.0,
             initialised: false,
+            unused_rates: false,
             model,
         };
         c.tau.fill(0.0);
@@ -712,6 +755,15 @@ impl Controller {
     /// [`Hierarchy::set_z_dot`]). The torques do not depend on it.
     pub fn set_z_dot_diagnostics(&mut self, on: bool) {
         self.hierarchy.set_z_dot(on);
+    }
+
+    /// Also evaluates `J̇` on levels that take the remaining-space basis, where the
+    /// decoupling does not read it (so that
+    /// [`LevelDecoupling::jacobian_dot`](crate::LevelDecoupling::jacobian_dot) is current
+    /// on every level, e.g. for task accelerations `J q̈ + J̇ q̇`). Off by default; the
+    /// torques do not depend on it.
+    pub fn set_unused_rates(&mut self, on: bool) {
+        self.unused_rates = on;
     }
 
     /// How the step computes the coupling velocities of `τ_μ` (see
@@ -917,31 +969,11 @@ impl Controller {
             let hl = &mut self.hierarchy.levels[li];
             // Constant Jacobians (every task of the level) are written once.
             let held = lvl.jacobian_held;
-            for (task, b) in tasks.iter_mut().zip(&lvl.blocks) {
-                let cl = task.coord_len();
-                let x = &mut lvl.x.as_mut_slice()[b.coord..b.coord + cl];
-                if held {
-                    task.coordinates(model, data, x)?;
-                } else {
-                    task.evaluate(
-                        model,
-                        data,
-                        x,
-                        hl.j.rows_mut(b.vel, b.dim),
-                        hl.jdot.rows_mut(b.vel, b.dim),
-                    )?;
-                }
-            }
-            if !lvl.x.as_slice().iter().all(|v| v.is_finite())
-                || (!held && !hl.j.as_slice().iter().all(|v| v.is_finite()))
-            {
-                return Err(ControlError::Numerical(format!(
-                    "level {} task evaluation is not finite",
-                    li + 1
-                )));
-            }
+            let rates = held || lvl.rate_needed || self.unused_rates;
+            evaluate_level(model, data, tasks, lvl, hl, held, rates, li)?;
             lvl.jacobian_held = lvl.jacobian_constant;
             hl.jacobian_held = held;
+            hl.rate_valid = rates;
         }
         if !self.initialised {
             for l in &mut self.levels {
@@ -952,13 +984,31 @@ impl Controller {
         for (hl, lvl) in self.hierarchy.levels.iter_mut().zip(&self.levels) {
             hl.want_phi = lvl.damping_ratio.is_some();
         }
-        self.hierarchy.compute(
+        let (m, minv, c, mdot) = (
             &data.mass_matrix,
             &self.minv,
             &data.coriolis_matrix,
             &data.mass_matrix_dot,
-            qd,
-        )?;
+        );
+        if !self.hierarchy.compute_levels(m, minv, c, mdot, qd)? {
+            // A level predicted to take the remaining-space basis needs a projected one
+            // (a higher level lost rank): its J̇ after all, then the decoupling again.
+            for (li, tasks) in self.specs.iter_mut().enumerate() {
+                let (lvl, hl) = (&mut self.levels[li], &mut self.hierarchy.levels[li]);
+                if !hl.rate_valid {
+                    evaluate_level(model, data, tasks, lvl, hl, false, true, li)?;
+                    hl.rate_valid = true;
+                }
+            }
+            if !self.hierarchy.compute_levels(m, minv, c, mdot, qd)? {
+                return Err(ControlError::Numerical(
+                    "decoupling: a level's J̇ is missing".into(),
+                ));
+            }
+        }
+        for (lvl, hl) in self.levels.iter_mut().zip(&self.hierarchy.levels) {
+            lvl.rate_needed = hl.basis != crate::hierarchy::BasisKind::Remaining;
+        }
 
         // Velocities and forces level by level.
         let global_beta = match (&self.global, self.global_latched) {

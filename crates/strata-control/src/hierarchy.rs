@@ -111,6 +111,10 @@ pub struct LevelDecoupling {
     /// `J`, `J̇` are the unchanged constant Jacobians of the previous step (set by the
     /// controller), so they need not even be compared.
     pub(crate) jacobian_held: bool,
+    /// `J̇` was written this step. The controller skips it on a level that took the
+    /// remaining-space basis last step (which never reads `J̇`); if the level needs a
+    /// projected basis after all, [`Hierarchy::compute_levels`] reports it.
+    pub(crate) rate_valid: bool,
     /// For unit kept rows (joint selections and remaining-space bases): the column of
     /// each kept row's unit entry, so products with `J_pᵀ` are gathers.
     unit_cols: Vec<usize>,
@@ -170,6 +174,7 @@ impl LevelDecoupling {
             jdot_prev: DMatrix::zeros(m, n),
             derived_valid: false,
             jacobian_held: false,
+            rate_valid: true,
             unit_cols: vec![0; cap],
             wt: DMatrix::zeros(n, cap),
             g: DMatrix::zeros(cap, cap),
@@ -241,7 +246,9 @@ impl LevelDecoupling {
         self.j.columns(0, self.j.ncols())
     }
 
-    /// Its time derivative `J̇_i`.
+    /// Its time derivative `J̇_i`. Not evaluated on a level that takes the
+    /// remaining-space basis (it never needs it), unless the controller is asked to
+    /// (`Controller::set_unused_rates`); it then holds an earlier step's value.
     pub fn jacobian_dot(&self) -> nalgebra::DMatrixView<'_, f64> {
         self.jdot.columns(0, self.jdot.ncols())
     }
@@ -855,6 +862,24 @@ impl Hierarchy {
         mdot: &DMatrix<f64>,
         qd: &DVector<f64>,
     ) -> Result<()> {
+        for lvl in &mut self.levels {
+            lvl.rate_valid = true;
+        }
+        self.compute_levels(m, minv, c, mdot, qd).map(|_| ())
+    }
+
+    /// [`Hierarchy::compute`] for levels whose `J̇` may be missing (`rate_valid`
+    /// false): returns `Ok(false)`, with the step's results incomplete, as soon as such a
+    /// level needs a projected basis (which reads `J̇`), so that the caller evaluates
+    /// its `J̇` and computes again.
+    pub(crate) fn compute_levels(
+        &mut self,
+        m: &DMatrix<f64>,
+        minv: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        mdot: &DMatrix<f64>,
+        qd: &DVector<f64>,
+    ) -> Result<bool> {
         let n = self.n;
         let per_level = match self.coupling {
             CouplingMethod::Batched => false,
@@ -882,6 +907,9 @@ impl Hierarchy {
             } else {
                 BasisKind::Projected
             };
+            if kind == BasisKind::Projected && !lvl.rate_valid {
+                return Ok(false);
+            }
             level_basis(
                 lvl,
                 &self.stack,
@@ -911,7 +939,8 @@ impl Hierarchy {
         if self.residual_active {
             self.stack.push(&self.residual);
         }
-        self.velocities_and_coupling(m, c, qd, ctx.minv, ctx.mdot, per_level)
+        self.velocities_and_coupling(m, c, qd, ctx.minv, ctx.mdot, per_level)?;
+        Ok(true)
     }
 
     /// `v_i = Λ_i⁻¹ Z_i M q̇`, the shares `q̇_i = Z_iᵀ v_i`, `u_i = Ż_iᵀ v_i`, and
@@ -1450,22 +1479,29 @@ fn level_basis(
     let m = lvl.m;
     lvl.basis = kind;
     let unchanged = lvl.derived_valid
+        && lvl.rate_valid
         && (lvl.jacobian_held
             || (lvl.j.as_slice() == lvl.j_prev.as_slice()
                 && lvl.jdot.as_slice() == lvl.jdot_prev.as_slice()));
     if m > 0 && !unchanged {
         transpose_into(&lvl.j, &mut lvl.jt);
         lvl.is_selection = find_selection(&lvl.jt, &mut lvl.selection);
-        lvl.jdot_zero = lvl.jdot.as_slice().iter().all(|&x| x == 0.0);
-        // With J̇ = 0 every use of J̇ᵀ is skipped, so it need not be transposed.
-        if !lvl.jdot_zero {
-            transpose_into(&lvl.jdot, &mut lvl.jdt);
+        if lvl.rate_valid {
+            lvl.jdot_zero = lvl.jdot.as_slice().iter().all(|&x| x == 0.0);
+            // With J̇ = 0 every use of J̇ᵀ is skipped, so it need not be transposed.
+            if !lvl.jdot_zero {
+                transpose_into(&lvl.jdot, &mut lvl.jdt);
+            }
+            lvl.j_prev.as_mut_slice().copy_from_slice(lvl.j.as_slice());
+            lvl.jdot_prev
+                .as_mut_slice()
+                .copy_from_slice(lvl.jdot.as_slice());
+            lvl.derived_valid = true;
+        } else {
+            // (Only a remaining-space basis gets here, which reads no J̇.)
+            lvl.jdot_zero = true;
+            lvl.derived_valid = false;
         }
-        lvl.j_prev.as_mut_slice().copy_from_slice(lvl.j.as_slice());
-        lvl.jdot_prev
-            .as_mut_slice()
-            .copy_from_slice(lvl.jdot.as_slice());
-        lvl.derived_valid = true;
     } else if m == 0 {
         lvl.is_selection = false;
         lvl.jdot_zero = true;

@@ -51,6 +51,20 @@ pub trait Task: Send + std::fmt::Debug {
         jacobian: DMatrixViewMut<'_, f64>,
         jacobian_dot: DMatrixViewMut<'_, f64>,
     ) -> Result<()>;
+    /// Writes `x` and `J` when the caller does not need `J̇` this step (the
+    /// decoupling never reads it on a level that takes the remaining-space basis, see
+    /// [`BasisKind`](crate::hierarchy::BasisKind)). A task may skip computing `J̇` and
+    /// leave `jacobian_dot` as it is; the default evaluates everything.
+    fn evaluate_jacobian(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        x: &mut [f64],
+        jacobian: DMatrixViewMut<'_, f64>,
+        jacobian_dot: DMatrixViewMut<'_, f64>,
+    ) -> Result<()> {
+        self.evaluate(model, data, x, jacobian, jacobian_dot)
+    }
     /// Whether `J` does not depend on the state (so `J̇ = 0`), e.g. joint tasks. The
     /// controller then takes `J` and `J̇` from the first [`evaluate`](Task::evaluate)
     /// and afterwards calls only [`coordinates`](Task::coordinates); the decoupling
@@ -328,7 +342,7 @@ type Square<const R: usize> = [[f64; R]; R];
 /// are products of two entries, differentiated by the product rule); for `R > 3` via
 /// Cholesky (`det·A⁻¹`), with zero adjugate where `A` is singular. `scratch` is an
 /// `R × R` buffer.
-fn adjugate_and_derivative<const R: usize>(
+fn adjugate_and_derivative<const R: usize, const RATES: bool>(
     a: &Square<R>,
     adot: &Square<R>,
     scratch: &mut DMatrix<f64>,
@@ -345,10 +359,12 @@ fn adjugate_and_derivative<const R: usize>(
             p[1][1] = a[0][0];
             p[0][1] = -a[0][1];
             p[1][0] = -a[1][0];
-            pd[0][0] = adot[1][1];
-            pd[1][1] = adot[0][0];
-            pd[0][1] = -adot[0][1];
-            pd[1][0] = -adot[1][0];
+            if RATES {
+                pd[0][0] = adot[1][1];
+                pd[1][1] = adot[0][0];
+                pd[0][1] = -adot[0][1];
+                pd[1][0] = -adot[1][0];
+            }
             (a[0][0] * a[1][1] - a[0][1] * a[1][0], p, pd)
         }
         3 => {
@@ -359,9 +375,11 @@ fn adjugate_and_derivative<const R: usize>(
                     let (r0, r1) = ((j + 1) % 3, (j + 2) % 3);
                     let (c0, c1) = ((i + 1) % 3, (i + 2) % 3);
                     p[i][j] = a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
-                    pd[i][j] = adot[r0][c0] * a[r1][c1] + a[r0][c0] * adot[r1][c1]
-                        - adot[r0][c1] * a[r1][c0]
-                        - a[r0][c1] * adot[r1][c0];
+                    if RATES {
+                        pd[i][j] = adot[r0][c0] * a[r1][c1] + a[r0][c0] * adot[r1][c1]
+                            - adot[r0][c1] * a[r1][c0]
+                            - a[r0][c1] * adot[r1][c0];
+                    }
                 }
             }
             let det = (0..3).map(|j| a[0][j] * p[j][0]).sum();
@@ -391,6 +409,14 @@ fn adjugate_and_derivative<const R: usize>(
                 for i in 0..R {
                     inv[i][c] = col[i];
                 }
+            }
+            if !RATES {
+                for i in 0..R {
+                    for j in 0..R {
+                        p[i][j] = det * inv[i][j];
+                    }
+                }
+                return (det, p, pd);
             }
             let tr: f64 = (0..R)
                 .map(|i| (0..R).map(|l| inv[i][l] * adot[l][i]).sum::<f64>())
@@ -456,7 +482,7 @@ impl Manipulability {
     /// det(A)·A⁻¹` and `Ṗ` (smooth through singularities, where `A⁻¹` is not), and the
     /// weights `w = P J_s`, `ẇ = Ṗ J_s + P J̇_s` of every column scattered onto the six
     /// rows. Returns `det A`.
-    fn weights<const R: usize>(&mut self, d: usize) -> f64 {
+    fn weights<const R: usize, const RATES: bool>(&mut self, d: usize) -> f64 {
         let rows: [usize; R] = std::array::from_fn(|i| self.rows[i]);
         let (col, col_dot) = (&self.col[..d], &self.col_dot[..d]);
         let selected = |c: &Vector6<f64>| -> [f64; R] { std::array::from_fn(|i| c[rows[i]]) };
@@ -465,29 +491,41 @@ impl Manipulability {
         let mut a = [[0.0; R]; R];
         let mut adot = [[0.0; R]; R];
         for (cj, cdj) in col.iter().zip(col_dot) {
-            let (s, sd) = (selected(cj), selected(cdj));
+            let s = selected(cj);
             for i in 0..R {
                 for l in 0..R {
                     a[i][l] += s[i] * s[l];
-                    adot[i][l] += sd[i] * s[l] + s[i] * sd[l];
+                }
+            }
+            if RATES {
+                let sd = selected(cdj);
+                for i in 0..R {
+                    for l in 0..R {
+                        adot[i][l] += sd[i] * s[l] + s[i] * sd[l];
+                    }
                 }
             }
         }
-        let (det, p_adj, p_adj_dot) = adjugate_and_derivative(&a, &adot, &mut self.a);
+        let (det, p_adj, p_adj_dot) = adjugate_and_derivative::<R, RATES>(&a, &adot, &mut self.a);
         for c in 0..d {
-            let (s, sd) = (selected(&self.col[c]), selected(&self.col_dot[c]));
-            let (mut w, mut wd) = (Vector6::zeros(), Vector6::zeros());
+            let s = selected(&self.col[c]);
+            let mut w = Vector6::zeros();
             for i in 0..R {
-                let (mut s1, mut s2) = (0.0, 0.0);
-                for l in 0..R {
-                    s1 += p_adj[i][l] * s[l];
-                    s2 += p_adj_dot[i][l] * s[l] + p_adj[i][l] * sd[l];
-                }
-                w[rows[i]] = s1;
-                wd[rows[i]] = s2;
+                w[rows[i]] = (0..R).fold(0.0, |acc, l| acc + p_adj[i][l] * s[l]);
             }
             self.weight[c] = w;
-            self.weight_dot[c] = wd;
+            if RATES {
+                let sd = selected(&self.col_dot[c]);
+                let mut wd = Vector6::zeros();
+                for i in 0..R {
+                    let mut s2 = 0.0;
+                    for l in 0..R {
+                        s2 += p_adj_dot[i][l] * s[l] + p_adj[i][l] * sd[l];
+                    }
+                    wd[rows[i]] = s2;
+                }
+                self.weight_dot[c] = wd;
+            }
         }
         det
     }
@@ -531,33 +569,63 @@ impl Task for Manipulability {
         model: &Model,
         data: &Data,
         x: &mut [f64],
+        j_out: DMatrixViewMut<'_, f64>,
+        jd_out: DMatrixViewMut<'_, f64>,
+    ) -> Result<()> {
+        self.evaluate_rows::<true>(model, data, x, j_out, jd_out)
+    }
+    fn evaluate_jacobian(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        x: &mut [f64],
+        j_out: DMatrixViewMut<'_, f64>,
+        jd_out: DMatrixViewMut<'_, f64>,
+    ) -> Result<()> {
+        self.evaluate_rows::<false>(model, data, x, j_out, jd_out)
+    }
+}
+
+impl Manipulability {
+    /// `x`, `J` and (with `RATES`) `J̇`; without, `jd_out` is left as it is.
+    fn evaluate_rows<const RATES: bool>(
+        &mut self,
+        model: &Model,
+        data: &Data,
+        x: &mut [f64],
         mut j_out: DMatrixViewMut<'_, f64>,
         mut jd_out: DMatrixViewMut<'_, f64>,
     ) -> Result<()> {
         let f = self.frame;
         let r = self.rows.len();
         j_out.fill(0.0);
-        jd_out.fill(0.0);
+        if RATES {
+            jd_out.fill(0.0);
+        }
         let support = match model.frames()[f].body {
             Some(body) => model.support(body),
             None => &[],
         };
         let p = frame_placement(model, data, f).translation;
-        let p_dot = lin(&frame_velocity(model, data, f));
         // Only the supporting joints have non-zero Jacobian columns.
         for (c, &j) in support.iter().enumerate() {
             self.col[c] = point_jacobian_column(data, j, &p);
-            self.col_dot[c] = point_jacobian_column_dot(data, j, &p, &p_dot);
+        }
+        if RATES {
+            let p_dot = lin(&frame_velocity(model, data, f));
+            for (c, &j) in support.iter().enumerate() {
+                self.col_dot[c] = point_jacobian_column_dot(data, j, &p, &p_dot);
+            }
         }
         // The rows' count as a compile-time size: the r × r algebra below is then
         // unrolled (a runtime r costs several times its arithmetic here).
         let det = match r {
-            1 => self.weights::<1>(support.len()),
-            2 => self.weights::<2>(support.len()),
-            3 => self.weights::<3>(support.len()),
-            4 => self.weights::<4>(support.len()),
-            5 => self.weights::<5>(support.len()),
-            _ => self.weights::<6>(support.len()),
+            1 => self.weights::<1, RATES>(support.len()),
+            2 => self.weights::<2, RATES>(support.len()),
+            3 => self.weights::<3, RATES>(support.len()),
+            4 => self.weights::<4, RATES>(support.len()),
+            5 => self.weights::<5, RATES>(support.len()),
+            _ => self.weights::<6, RATES>(support.len()),
         };
         let m = (det.max(0.0) + self.regularization * self.regularization).sqrt();
         x[0] = m;
@@ -581,27 +649,39 @@ impl Task for Manipulability {
         };
         let (mut lever, mut lever_dot) = (Vector3::zeros(), Vector3::zeros());
         for c in 0..support.len() {
-            let (w_lin, wd_lin) = (lin(&self.weight[c]), lin(&self.weight_dot[c]));
-            let (om, om_d) = (ang(&self.col[c]), ang(&self.col_dot[c]));
+            let (w_lin, om) = (lin(&self.weight[c]), ang(&self.col[c]));
             lever += w_lin.cross(&om);
-            lever_dot += wd_lin.cross(&om) + w_lin.cross(&om_d);
+            if RATES {
+                let (wd_lin, om_d) = (lin(&self.weight_dot[c]), ang(&self.col_dot[c]));
+                lever_dot += wd_lin.cross(&om) + w_lin.cross(&om_d);
+            }
         }
         // `support` runs from the frame's body up to the root: `below` collects
         // Σ_{j below k} S'_j ×* w_j on the way.
         let (mut below, mut below_dot) = (Vector6::zeros(), Vector6::zeros());
         let mut m_dot = 0.0;
         for (c, &k) in support.iter().enumerate() {
-            let (s_k, sd_k) = (&self.col[c], &self.col_dot[c]);
-            let (jp_k, jpd_k) = (lin(s_k), lin(sd_k));
+            let s_k = &self.col[c];
+            let jp_k = lin(s_k);
             let s = s_k.dot(&below) + jp_k.dot(&lever);
-            let sd =
-                sd_k.dot(&below) + s_k.dot(&below_dot) + jpd_k.dot(&lever) + jp_k.dot(&lever_dot);
             j_out[(0, k)] = s / m;
-            jd_out[(0, k)] = sd;
-            m_dot += s * data.qd()[k];
-            let (w, wd) = (&self.weight[c], &self.weight_dot[c]);
+            let w = &self.weight[c];
+            if RATES {
+                let sd_k = &self.col_dot[c];
+                let jpd_k = lin(sd_k);
+                let sd = sd_k.dot(&below)
+                    + s_k.dot(&below_dot)
+                    + jpd_k.dot(&lever)
+                    + jp_k.dot(&lever_dot);
+                jd_out[(0, k)] = sd;
+                m_dot += s * data.qd()[k];
+                let wd = &self.weight_dot[c];
+                below_dot += cross_force(sd_k, w) + cross_force(s_k, wd);
+            }
             below += cross_force(s_k, w);
-            below_dot += cross_force(sd_k, w) + cross_force(s_k, wd);
+        }
+        if !RATES {
+            return Ok(());
         }
         // m = sqrt(det + δ²): ∂m = s/m, ṁ = Σ s_l q̇_l / m, d/dt (s_k/m) = ṡ_k/m − s_k ṁ/m².
         m_dot /= m;

@@ -106,6 +106,9 @@ pub fn decoupling(
                 .map_err(|e| SimError::Control { t: 0.0, source: e })?;
             let mut cp = Controller::new(cut.model.clone(), cut.controller_config(kind))
                 .map_err(|e| SimError::Control { t: 0.0, source: e })?;
+            // The task accelerations J q̈ + J̇ q̇ need J̇ on every kept level.
+            cf.set_unused_rates(true);
+            cp.set_unused_rates(true);
             let mut data = Data::new(&sc.model);
             let q0 = sc.q0.clone();
             let qd0 = sc.qd0.clone();
