@@ -177,9 +177,22 @@ fn mass_matrix_dot_from_coriolis(data: &mut Data) {
     let n = data.coriolis_matrix.nrows();
     let c = data.coriolis_matrix.as_slice();
     let md = data.mass_matrix_dot.as_mut_slice();
+    strata_linalg::by_size!(n, symmetric_sum(c, md), symmetric_sum_loops(n, c, md));
+}
+
+/// `out = a + aᵀ` for a column-major `N × N` matrix (unrolled, see
+/// [`strata_linalg::by_size!`]).
+#[inline(never)]
+fn symmetric_sum<const N: usize>(a: &[f64], out: &mut [f64]) {
+    symmetric_sum_loops(N, a, out)
+}
+
+#[inline(always)]
+fn symmetric_sum_loops(n: usize, a: &[f64], out: &mut [f64]) {
+    let (a, out) = (&a[..n * n], &mut out[..n * n]);
     for j in 0..n {
         for i in 0..n {
-            md[i + j * n] = c[i + j * n] + c[j + i * n];
+            out[i + j * n] = a[i + j * n] + a[j + i * n];
         }
     }
 }
