@@ -324,18 +324,34 @@ impl LevelState {
             self.damping_design
                 .apply(y.as_slice(), self.tmp_m.as_mut_slice())?;
         } else {
-            strided::gemm(
-                1.0,
-                MatRef::from(&self.damping),
-                Op::N,
-                MatRef::from(y),
-                Op::N,
-                0.0,
-                MatMut::from(&mut self.tmp_m),
-            )?;
+            mat_vec(&self.damping, y.as_slice(), self.tmp_m.as_mut_slice())?;
         }
         Ok(())
     }
+}
+
+/// `y = A x`. For a single row of at most 8 entries (the products of a scalar task: `J q̇`,
+/// `K e`, `D ẋ`) the sum is formed here, in the order the product kernel uses for it
+/// (sequential, from 0), without the kernel call's set-up.
+fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
+    if a.nrows() == 1 && a.ncols() <= 8 && x.len() == a.ncols() && y.len() == 1 {
+        let mut acc = 0.0;
+        for (ai, xi) in a.as_slice().iter().zip(x) {
+            acc += ai * xi;
+        }
+        y[0] = acc;
+        return Ok(());
+    }
+    strided::gemm(
+        1.0,
+        MatRef::from(a),
+        Op::N,
+        MatRef::from(x),
+        Op::N,
+        0.0,
+        MatMut::from(y),
+    )
+    .map_err(Into::into)
 }
 
 /// `y ← x` on the contiguous storage (nalgebra's generic vector copy costs several times
@@ -1024,24 +1040,8 @@ impl Controller {
             let hl = &self.hierarchy.levels[li];
             lvl.rank = hl.rank;
             lvl.kinetic = hl.kinetic;
-            strided::gemm(
-                1.0,
-                MatRef::from(&hl.j),
-                Op::N,
-                MatRef::from(qd),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.x_dot),
-            )?;
-            strided::gemm(
-                1.0,
-                MatRef::from(&hl.j),
-                Op::N,
-                MatRef::from(&hl.qd_share),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.kappa),
-            )?;
+            mat_vec(&hl.j, qd.as_slice(), lvl.x_dot.as_mut_slice())?;
+            mat_vec(&hl.j, hl.qd_share.as_slice(), lvl.kappa.as_mut_slice())?;
             for ((w, xd), k) in lvl
                 .w
                 .as_mut_slice()
@@ -1090,15 +1090,7 @@ impl Controller {
                     }
                 }
             }
-            strided::gemm(
-                1.0,
-                MatRef::from(&lvl.k_quad),
-                Op::N,
-                MatRef::from(&lvl.diff),
-                Op::N,
-                0.0,
-                MatMut::from(&mut lvl.grad),
-            )?;
+            mat_vec(&lvl.k_quad, lvl.diff.as_slice(), lvl.grad.as_mut_slice())?;
             let mut v = 0.5 * lvl.diff.dot(&lvl.grad);
             for b in &lvl.blocks {
                 match b.potential {
