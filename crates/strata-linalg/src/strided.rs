@@ -1005,7 +1005,7 @@ pub fn cholesky_solve_right_in_place(l: MatRef<'_>, b: MatMut<'_>) -> Result<()>
         l.ncols == n && b.ncols == n,
         "strided right cholesky solve: shapes",
     )?;
-    let (rows, ld) = (b.nrows, b.ld);
+    let rows = b.nrows;
     if n == 1 {
         let inv = 1.0 / (l.data[0] * l.data[0]);
         for x in &mut b.data[..rows] {
@@ -1013,6 +1013,24 @@ pub fn cholesky_solve_right_in_place(l: MatRef<'_>, b: MatMut<'_>) -> Result<()>
         }
         return Ok(());
     }
+    // (The rows are a robot's joints: at a compile-time count the column updates unroll.)
+    by_size!(
+        rows,
+        cholesky_solve_right_sized(l, b),
+        cholesky_solve_right_loops(rows, l, b)
+    );
+    Ok(())
+}
+
+#[inline(never)]
+fn cholesky_solve_right_sized<const R: usize>(l: MatRef<'_>, b: MatMut<'_>) {
+    cholesky_solve_right_loops(R, l, b)
+}
+
+/// [`cholesky_solve_right_in_place`] after the checks, for `n ≥ 2`.
+#[inline(always)]
+fn cholesky_solve_right_loops(rows: usize, l: MatRef<'_>, b: MatMut<'_>) {
+    let (n, ld) = (l.nrows, b.ld);
     // Y Lᵀ = B: Y_j = (B_j − Σ_{p<j} L_jp Y_p) / L_jj.
     for j in 0..n {
         let (head, tail) = b.data.split_at_mut(j * ld);
@@ -1060,7 +1078,6 @@ pub fn cholesky_solve_right_in_place(l: MatRef<'_>, b: MatMut<'_>) -> Result<()>
             *x *= inv;
         }
     }
-    Ok(())
 }
 
 /// `A⁻¹` from the lower Cholesky factor `L` of `A` (`out` is `n × n`, exactly
@@ -1149,19 +1166,25 @@ mod tests {
 
     #[test]
     fn right_cholesky_solve_matches_the_inverse() {
+        // Row counts 2..=8 take the unrolled kernel, the others the loops; the block sits
+        // inside a larger matrix (padded leading dimension).
         for n in [1, 2, 5, 12] {
             let r = rnd(n, n, 4);
             let a = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
             let mut l = a.clone();
             cholesky_in_place(MatMut::from(&mut l), 0.0).unwrap();
-            let b = rnd(7, n, 5);
-            let mut x = DMatrix::zeros(9, n);
-            x.view_mut((1, 0), (7, n)).copy_from(&b);
-            let blk = MatMut::from(&mut x).block(1, 0, 7, n);
-            cholesky_solve_right_in_place(MatRef::from(&l), blk).unwrap();
-            let want = &b * a.clone().try_inverse().unwrap();
-            assert!((x.view((1, 0), (7, n)) - &want).norm() < 1e-12 * want.norm());
-            assert_eq!(x.row(0).norm(), 0.0);
+            for rows in 1..=10 {
+                let b = rnd(rows, n, 5);
+                let mut x = DMatrix::zeros(rows + 2, n);
+                x.view_mut((1, 0), (rows, n)).copy_from(&b);
+                let blk = MatMut::from(&mut x).block(1, 0, rows, n);
+                cholesky_solve_right_in_place(MatRef::from(&l), blk).unwrap();
+                let want = &b * a.clone().try_inverse().unwrap();
+                let got = x.view((1, 0), (rows, n));
+                assert!((got - &want).norm() < 1e-12 * want.norm(), "{rows} × {n}");
+                assert_eq!(x.row(0).norm(), 0.0);
+                assert_eq!(x.row(rows + 1).norm(), 0.0);
+            }
         }
     }
 
