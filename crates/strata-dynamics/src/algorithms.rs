@@ -165,9 +165,10 @@ pub fn coriolis_matrix(model: &Model, data: &mut Data) {
         }
         // Row k, strict ancestors j: S_kᵀ (Ycrb_k Ṡ_j + Bcrb_k S_j).
         let a = ycrb.mul_motion(s_k);
-        let b = bcrb.transpose_mul_motion(s_k);
+        let b = ang(&bcrb.transpose_mul_motion(s_k));
         for &j in &support[1..] {
-            c[k + j * n] = a.dot(&data.motion_subspace_dot[j]) + b.dot(&data.motion_subspace[j]);
+            c[k + j * n] =
+                a.dot(&data.motion_subspace_dot[j]) + b.dot(&ang(&data.motion_subspace[j]));
         }
     }
 }
@@ -231,7 +232,8 @@ pub fn compute_all_terms(
         let support = model.support(k);
         let f = ycrb.mul_motion(s_k);
         let df = ycrb.mul_motion(&data.motion_subspace_dot[k]) + bcrb.mul_motion(s_k);
-        let b = bcrb.transpose_mul_motion(s_k);
+        // Bᵀ S has no linear part: only its angular part pairs with S_j below.
+        let b = ang(&bcrb.transpose_mul_motion(s_k));
         data.gravity_torque[k] = gravity_component(ycrb, s_k, &g);
         for &i in support {
             let s_i = &data.motion_subspace[i];
@@ -241,7 +243,8 @@ pub fn compute_all_terms(
             c[i + k * n] = s_i.dot(&df);
         }
         for &j in &support[1..] {
-            c[k + j * n] = f.dot(&data.motion_subspace_dot[j]) + b.dot(&data.motion_subspace[j]);
+            c[k + j * n] =
+                f.dot(&data.motion_subspace_dot[j]) + b.dot(&ang(&data.motion_subspace[j]));
         }
     }
     mass_matrix_dot_from_coriolis(data);
