@@ -220,6 +220,7 @@ pub fn compute_all_terms(
     composite_inertias(model, data);
     composite_factors(model, data);
     let g = model.gravity();
+    let gravity_free = g == Vector3::zeros();
     let n = model.nv();
     let m = data.mass_matrix.as_mut_slice();
     let c = data.coriolis_matrix.as_mut_slice();
@@ -234,7 +235,12 @@ pub fn compute_all_terms(
         let df = ycrb.mul_motion(&data.motion_subspace_dot[k]) + bcrb.mul_motion(s_k);
         // Bᵀ S has no linear part: only its angular part pairs with S_j below.
         let b = ang(&bcrb.transpose_mul_motion(s_k));
-        data.gravity_torque[k] = gravity_component(ycrb, s_k, &g);
+        // (No gravity, e.g. a robot moving in a horizontal plane: no products.)
+        data.gravity_torque[k] = if gravity_free {
+            0.0
+        } else {
+            gravity_component(ycrb, s_k, &g)
+        };
         for &i in support {
             let s_i = &data.motion_subspace[i];
             let mik = s_i.dot(&f);
