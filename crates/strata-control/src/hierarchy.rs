@@ -300,6 +300,9 @@ pub struct Hierarchy {
     /// Whether the per-level `Ż_i` (and `Λ̇_i`) are formed: a diagnostic (the control step
     /// gets `Ż_iᵀ v_i` without them).
     want_zdot: bool,
+    /// Rank-one and rank-two levels in per-level mode take their lean tails (off only in
+    /// the test that checks them against the general path).
+    lean_tails: bool,
     coupling: CouplingMethod,
     /// `W = U⁻ᵀ V` and the `K × L` / `n × L` products of the coupling velocities.
     w_blk: DMatrix<f64>,
@@ -735,6 +738,7 @@ impl Hierarchy {
             residual_active: false,
             stack: Stack::new(n, level_dims.len()),
             want_zdot: false,
+            lean_tails: true,
             coupling: CouplingMethod::Auto,
             w_blk: DMatrix::zeros(n, level_dims.len() + 1),
             g_blk: DMatrix::zeros(n, level_dims.len() + 1),
@@ -894,6 +898,7 @@ impl Hierarchy {
             batched: !per_level,
             minv_scale: (0..n).map(|i| minv[(i, i)]).fold(0.0, f64::max),
             rank_tol: self.rank_tol,
+            lean_tails: self.lean_tails,
         };
         let mut remaining = n;
         let r = self.levels.len();
@@ -1312,6 +1317,7 @@ struct Context<'a> {
     batched: bool,
     minv_scale: f64,
     rank_tol: f64,
+    lean_tails: bool,
 }
 
 /// The higher levels' projector `N_i = M⁻¹ − Σ_{j<i} Z_jᵀ X_j` and its time derivative
@@ -1647,9 +1653,19 @@ fn level_basis(
     if k == 0 {
         return Ok(());
     }
-    if k == 1 && !ctx.batched {
+    if k == 1 && !ctx.batched && ctx.lean_tails {
         if let Some(pj) = proj {
             return rank_one_level(lvl, kind, remaining, pj);
+        }
+    }
+    if k == 2 && !ctx.batched && ctx.lean_tails && (2..=8).contains(&n) {
+        if let Some(pj) = proj {
+            strata_linalg::by_size!(
+                n,
+                rank_two_level(lvl, kind, remaining, pj),
+                unreachable!("n in 2..=8")
+            );
+            return Ok(());
         }
     }
     // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ.
@@ -1852,6 +1868,154 @@ fn rank_one_level(
     Ok(())
 }
 
+/// `Σ_l x_l y_l` in the two-lane partial sums of the product kernel's 2 × 2 dots (so
+/// that [`rank_two_level`] reproduces the general path's `Λ̇` bit for bit).
+#[inline(always)]
+fn dot_two_lanes<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
+    let mut s = [0.0; 2];
+    for i in 0..N / 2 {
+        for t in 0..2 {
+            s[t] += x[2 * i + t] * y[2 * i + t];
+        }
+    }
+    let mut r = s[0] + s[1];
+    if N % 2 == 1 {
+        r += x[N - 1] * y[N - 1];
+    }
+    r
+}
+
+/// The rest of [`level_basis`] for a level of rank two in per-level mode (the paper's
+/// level 1, a planar position), at the compile-time size `N = n ≤ 8`: the general path's
+/// operations in its order (bit for bit its results) without its block views, product
+/// calls and their set-up, which cost several times this arithmetic.
+// (Index loops: they spell out the kernels' order of operations, which is the point.)
+#[allow(clippy::needless_range_loop)]
+#[inline(never)]
+fn rank_two_level<const N: usize>(
+    lvl: &mut LevelDecoupling,
+    kind: BasisKind,
+    remaining: usize,
+    pj: &mut Projector,
+) {
+    type Col<const N: usize> = [f64; N];
+    let col = |v: &[f64], c: usize| -> Col<N> { v[c * N..c * N + N].try_into().expect("N") };
+    let unit = kind == BasisKind::Remaining || lvl.is_selection;
+    let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
+    lvl.jpd_zero = jpdot_zero;
+    lvl.jd_nonzero = false;
+    // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ.
+    let (mut z, mut jp, mut jpd) = ([[0.0; N]; 2], [[0.0; N]; 2], [[0.0; N]; 2]);
+    for row in 0..2 {
+        let p = lvl.perm[row];
+        lvl.unit_cols[row] = match kind {
+            BasisKind::Remaining => p,
+            BasisKind::Projected => lvl.selection.get(p).copied().unwrap_or(0),
+        };
+        z[row] = col(lvl.wt.as_slice(), p);
+        match kind {
+            BasisKind::Projected => {
+                jp[row] = col(lvl.jt.as_slice(), p);
+                if !jpdot_zero {
+                    jpd[row] = col(lvl.jdt.as_slice(), p);
+                }
+            }
+            BasisKind::Remaining => jp[row][p] = 1.0,
+        }
+    }
+    // Xᵀ = Zᵀ Λ⁻¹ with Λ = L Lᵀ: Y Lᵀ = Z forwards, then X L = Y backwards (the right
+    // solve's steps, scaling by the inverse pivots).
+    let (l00, l10, l11) = (
+        lvl.lam_chol[(0, 0)],
+        lvl.lam_chol[(1, 0)],
+        lvl.lam_chol[(1, 1)],
+    );
+    let (inv0, inv1) = (1.0 / l00, 1.0 / l11);
+    let mut x = [[0.0; N]; 2];
+    for t in 0..N {
+        let y0 = z[0][t] * inv0;
+        let y1 = (z[1][t] + -l10 * y0) * inv1;
+        let x1 = y1 * inv1;
+        x[1][t] = x1;
+        x[0][t] = (y0 + -l10 * x1) * inv0;
+    }
+    // Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ (columns of Ṅ for unit rows).
+    let mut zd = [[0.0; N]; 2];
+    for row in 0..2 {
+        if unit {
+            zd[row] = col(pj.ndot.as_slice(), lvl.unit_cols[row]);
+            continue;
+        }
+        let (nd, nm) = (pj.ndot.as_slice(), pj.n.as_slice());
+        let mut acc = [0.0; N];
+        for l in 0..N {
+            let c = col(nd, l);
+            for t in 0..N {
+                acc[t] += c[t] * jp[row][l];
+            }
+        }
+        if !jpdot_zero {
+            let mut acc2 = [0.0; N];
+            for l in 0..N {
+                let c = col(nm, l);
+                for t in 0..N {
+                    acc2[t] += c[t] * jpd[row][l];
+                }
+            }
+            for t in 0..N {
+                acc[t] = 1.0 * acc2[t] + 1.0 * (1.0 * acc[t]);
+            }
+        }
+        zd[row] = acc;
+    }
+    for row in 0..2 {
+        lvl.zt.as_mut_slice()[row * N..row * N + N].copy_from_slice(&z[row]);
+        lvl.xt.as_mut_slice()[row * N..row * N + N].copy_from_slice(&x[row]);
+        lvl.jpt.as_mut_slice()[row * N..row * N + N].copy_from_slice(&jp[row]);
+        if !jpdot_zero {
+            lvl.jpdt.as_mut_slice()[row * N..row * N + N].copy_from_slice(&jpd[row]);
+        }
+        lvl.zdt.as_mut_slice()[row * N..row * N + N].copy_from_slice(&zd[row]);
+    }
+    if 2 >= remaining {
+        return;
+    }
+    // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, symmetrised; then the lower levels' N and Ṅ.
+    let mut ld = [[0.0; 2]; 2];
+    for r in 0..2 {
+        for c in 0..2 {
+            ld[r][c] = if unit {
+                zd[r][lvl.unit_cols[c]]
+            } else {
+                1.0 * dot_two_lanes(&zd[r], &jp[c])
+            };
+            if !jpdot_zero {
+                ld[r][c] = 1.0 * dot_two_lanes(&z[r], &jpd[c]) + 1.0 * ld[r][c];
+            }
+        }
+    }
+    let v = 0.5 * (ld[1][0] + ld[0][1]);
+    ld[1][0] = v;
+    ld[0][1] = v;
+    for r in 0..2 {
+        for c in 0..2 {
+            lvl.lamdot[(r, c)] = ld[r][c];
+        }
+    }
+    // B = Żᵀ − ½ Xᵀ Λ̇ (as the product kernel forms it), then one rank-one update per row.
+    for j in 0..2 {
+        let mut b = [0.0; N];
+        for t in 0..N {
+            let mut acc = 0.0;
+            acc += x[0][t] * ld[0][j];
+            acc += x[1][t] * ld[1][j];
+            b[t] = -0.5 * acc + 1.0 * zd[j][t];
+        }
+        let (nm, ndm) = (pj.n.as_mut_slice(), pj.ndot.as_mut_slice());
+        remove_rank_one(nm, ndm, &z[j], &x[j], &b, 0.0);
+    }
+}
+
 /// Rank-revealing pivoted Cholesky of the remaining-space projector
 /// `N = M⁻¹ − Σ_j Z_jᵀ X_j` (the Gram matrix of its own rows, `N M N = N`), computing only
 /// the diagonal and the pivot columns of `N` (`O(n K k)` instead of forming `N`, `O(n² K)`).
@@ -1951,6 +2115,92 @@ fn symmetrize(mut a: MatMut<'_>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lean tails of rank-one and rank-two levels (per-level mode) give the general
+    /// path's results bit for bit, for every size they cover, with projected and unit
+    /// (joint-selection) rows, with and without `J̇`, and a last level that takes the
+    /// remaining-space basis.
+    #[test]
+    fn lean_level_tails_equal_the_general_path() {
+        let mut seed = 0x0123_4567_89ab_cdef_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 3..=8 {
+            // Levels: a dense rank-two task, a joint selection of two joints, a dense
+            // scalar task, a selected joint, and a last level with the remaining space.
+            let dims = [2, 2, 1, 1, n];
+            let r = DMatrix::from_fn(n, n, |_, _| next());
+            let m = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
+            let minv = m.clone().try_inverse().unwrap();
+            let c = DMatrix::from_fn(n, n, |_, _| next());
+            let mdot = &c + c.transpose();
+            let qd = DVector::from_fn(n, |_, _| next());
+            let mut outputs = Vec::new();
+            for lean in [true, false] {
+                let mut h = Hierarchy::new(n, &dims[..], DEFAULT_RANK_TOL);
+                h.set_coupling_method(CouplingMethod::PerLevel);
+                h.lean_tails = lean;
+                let mut local = 0x0fed_cba9_8765_4321_u64;
+                let mut rnd = || {
+                    local ^= local << 13;
+                    local ^= local >> 7;
+                    local ^= local << 17;
+                    (local >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+                };
+                for (i, lvl) in h.levels.iter_mut().enumerate() {
+                    let (rows, cols) = lvl.j.shape();
+                    match i {
+                        1 => {
+                            lvl.j.fill(0.0);
+                            lvl.j[(0, 0)] = 1.0;
+                            lvl.j[(1, n - 1)] = 1.0;
+                            lvl.jdot.fill(0.0);
+                        }
+                        3 => {
+                            lvl.j.fill(0.0);
+                            lvl.j[(0, 1)] = 1.0;
+                            lvl.jdot.fill(0.0);
+                        }
+                        _ => {
+                            lvl.j = DMatrix::from_fn(rows, cols, |_, _| rnd());
+                            lvl.jdot = if i == 2 {
+                                DMatrix::zeros(rows, cols)
+                            } else {
+                                DMatrix::from_fn(rows, cols, |_, _| rnd())
+                            };
+                        }
+                    }
+                }
+                h.compute(&m, &minv, &c, &mdot, &qd).unwrap();
+                if n == 8 {
+                    // Both tails on projected and unit rows, and on the remaining space.
+                    let ranks: Vec<usize> = h.levels().iter().map(|l| l.rank()).collect();
+                    assert_eq!(ranks, [2, 2, 1, 1, 2]);
+                    assert_eq!(h.levels()[4].basis(), BasisKind::Remaining);
+                }
+                let mut out: Vec<f64> = h.tau_mu().iter().copied().collect();
+                for lvl in h.levels() {
+                    let k = lvl.rank();
+                    out.push(k as f64);
+                    out.extend_from_slice(&lvl.zt.as_slice()[..k * n]);
+                    out.extend_from_slice(&lvl.xt.as_slice()[..k * n]);
+                    out.extend_from_slice(&lvl.zdt.as_slice()[..k * n]);
+                    out.extend_from_slice(&lvl.v.as_slice()[..k]);
+                    out.extend(lvl.coupling_velocity().iter().copied());
+                    out.push(lvl.kinetic());
+                }
+                outputs.push(out);
+            }
+            assert!(outputs[0].iter().all(|v| v.is_finite()), "n = {n}");
+            for (a, b) in outputs[0].iter().zip(&outputs[1]) {
+                assert_eq!(a.to_bits(), b.to_bits(), "n = {n}");
+            }
+        }
+    }
 
     /// The unrolled block-diagonal product and dots (every size they cover) equal the
     /// runtime-size loops, for blocks of zero, one and several columns.

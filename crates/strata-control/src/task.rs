@@ -24,8 +24,10 @@ pub enum Geometry {
     Rotation,
 }
 
-/// A task of the hierarchy. `evaluate` is called once per control step after the
-/// kinematics of `data` have been updated, and must not allocate.
+/// A task of the hierarchy. `evaluate` (or `evaluate_jacobian`, when `J̇` is not needed)
+/// is called once per control step after the kinematics of `data` have been updated, and
+/// must not allocate. (In the rare step where a level turns out to need the `J̇` it was
+/// predicted not to, `evaluate` follows `evaluate_jacobian` at the same state.)
 pub trait Task: Send + std::fmt::Debug {
     /// A short name for logs.
     fn name(&self) -> &str;
