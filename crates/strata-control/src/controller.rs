@@ -333,6 +333,7 @@ impl LevelState {
 /// `y = A x`. For a single row of at most 8 entries (the products of a scalar task: `J q̇`,
 /// `K e`, `D ẋ`) the sum is formed here, in the order the product kernel uses for it
 /// (sequential, from 0), without the kernel call's set-up.
+#[inline(always)]
 fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
     if a.nrows() == 1 && a.ncols() <= 8 && x.len() == a.ncols() && y.len() == 1 {
         let mut acc = 0.0;

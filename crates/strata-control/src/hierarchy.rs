@@ -962,6 +962,13 @@ impl Hierarchy {
         per_level: bool,
     ) -> Result<()> {
         let n = self.n;
+        if per_level && self.lean_tails && (2..=8).contains(&n) {
+            return strata_linalg::by_size!(
+                n,
+                velocities_per_level(self, m.as_slice(), c.as_slice(), qd.as_slice()),
+                unreachable!("n in 2..=8")
+            );
+        }
         let kk = self.stack.k;
         let residual_active = self.residual_active;
         let nl = self.levels.len() + usize::from(residual_active);
@@ -1307,6 +1314,142 @@ impl Hierarchy {
     pub fn set_coupling_method(&mut self, method: CouplingMethod) {
         self.coupling = method;
     }
+}
+
+/// [`Hierarchy::velocities_and_coupling`] in per-level mode at the compile-time size
+/// `N = n ≤ 8`: the same quantities by the same sums in the same order (bit for bit), on
+/// whole columns, without the product calls, views and copies of the general form, which
+/// cost several times this arithmetic at these sizes.
+// (Index loops: they spell out the kernels' order of operations, which is the point.)
+#[allow(clippy::needless_range_loop)]
+#[inline(never)]
+fn velocities_per_level<const N: usize>(
+    h: &mut Hierarchy,
+    m: &[f64],
+    c: &[f64],
+    qd: &[f64],
+) -> Result<()> {
+    let col = |v: &[f64], j: usize| -> [f64; N] { v[j * N..j * N + N].try_into().expect("N") };
+    // a x as the product kernel forms it: sequential sums over the columns of a.
+    let times = |a: &[f64], x: &[f64; N]| -> [f64; N] {
+        let mut acc = [0.0; N];
+        for l in 0..N {
+            let al = col(a, l);
+            for t in 0..N {
+                acc[t] += al[t] * x[l];
+            }
+        }
+        acc
+    };
+    let qd: [f64; N] = qd[..N].try_into().expect("N");
+    let kk = h.stack.k;
+    let residual_active = h.residual_active;
+    let nl = h.levels.len() + usize::from(residual_active);
+    let (zt, zdt, xt) = (
+        h.stack.zt.as_slice(),
+        h.stack.zdt.as_slice(),
+        h.stack.xt.as_slice(),
+    );
+    // y = Zᵀ M q̇ for all stacked rows (a single row as the kernel's single entry).
+    let pm = times(m, &qd);
+    let y = &mut h.y_all.as_mut_slice()[..kk];
+    if kk == 1 {
+        let mut acc = 0.0;
+        for l in 0..N {
+            acc += zt[l] * pm[l];
+        }
+        y[0] = acc;
+    } else {
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi = strided::dot(&col(zt, i), &pm);
+        }
+    }
+    // v_i, the shares q̇_i = Z_iᵀ v_i and u_i = Ż_iᵀ v_i, level by level.
+    let cq = times(c, &qd);
+    let mut off = 0;
+    let y = h.y_all.as_slice();
+    let v_all = h.v_all.as_mut_slice();
+    for (i, lvl) in h
+        .levels
+        .iter_mut()
+        .chain(std::iter::once(&mut h.residual).filter(|_| residual_active))
+        .enumerate()
+    {
+        let k = lvl.rank;
+        let yk = &y[off..off + k];
+        let v = &mut lvl.v.as_mut_slice()[..k];
+        if k == 1 {
+            let l = lvl.lam_chol[(0, 0)];
+            v[0] = yk[0] / (l * l);
+            lvl.kinetic = 0.5 * (v[0] * yk[0]);
+        } else {
+            v.copy_from_slice(yk);
+            let l = MatRef::from(&lvl.lam_chol).block(0, 0, k, k);
+            strided::cholesky_solve_in_place(l, MatMut::from(&mut *v))?;
+            lvl.kinetic = 0.5 * strided::dot(v, yk);
+        }
+        v_all[off..off + k].copy_from_slice(v);
+        // (The block products: the first column scaled, then the others added.)
+        let (mut share, mut u) = ([0.0; N], [0.0; N]);
+        if k > 0 {
+            let (z0, zd0, v0) = (col(zt, off), col(zdt, off), v[0]);
+            for t in 0..N {
+                share[t] = v0 * z0[t];
+                u[t] = v0 * zd0[t];
+            }
+            for (cidx, &vc) in v.iter().enumerate().skip(1) {
+                let (zc, zdc) = (col(zt, off + cidx), col(zdt, off + cidx));
+                for t in 0..N {
+                    share[t] += vc * zc[t];
+                    u[t] += vc * zdc[t];
+                }
+            }
+        }
+        lvl.qd_share.as_mut_slice().copy_from_slice(&share);
+        lvl.u.as_mut_slice().copy_from_slice(&u);
+        h.qd_all.as_mut_slice()[i * N..i * N + N].copy_from_slice(&share);
+        h.u_all.as_mut_slice()[i * N..i * N + N].copy_from_slice(&u);
+        off += k;
+    }
+    // A_i = M u_i, B_i = C q̇_i; T_i = (C q̇ + Σ_j A_j) − A_i − B_i; r = Z_i T_i.
+    let (qd_all, u_all) = (h.qd_all.as_slice(), h.u_all.as_slice());
+    let (a_all, b_all) = (h.a_all.as_mut_slice(), h.b_all.as_mut_slice());
+    for i in 0..nl {
+        let a = times(m, &col(u_all, i));
+        let b = times(c, &col(qd_all, i));
+        a_all[i * N..i * N + N].copy_from_slice(&a);
+        b_all[i * N..i * N + N].copy_from_slice(&b);
+    }
+    let mut tmp = cq;
+    for i in 0..nl {
+        let a = col(a_all, i);
+        for t in 0..N {
+            tmp[t] += 1.0 * a[t];
+        }
+    }
+    let r = &mut h.y_all.as_mut_slice()[..kk];
+    for (i, &(off, k)) in h.stack.offsets[..nl].iter().enumerate() {
+        let (a, b) = (col(a_all, i), col(b_all, i));
+        let mut ti = [0.0; N];
+        for t in 0..N {
+            ti[t] = tmp[t] - a[t] - b[t];
+        }
+        for cidx in off..off + k {
+            let zc = col(zt, cidx);
+            r[cidx] = (0..N).map(|l| zc[l] * ti[l]).sum();
+        }
+    }
+    // τ_μ = M Xᵀ r.
+    let mut acc = [0.0; N];
+    for l in 0..kk {
+        let xl = col(xt, l);
+        for t in 0..N {
+            acc[t] += xl[t] * r[l];
+        }
+    }
+    h.cq.as_mut_slice().copy_from_slice(&cq);
+    h.tau_mu.as_mut_slice().copy_from_slice(&times(m, &acc));
+    Ok(())
 }
 
 /// Step-wide inputs of [`level_basis`].
@@ -2116,10 +2259,10 @@ fn symmetrize(mut a: MatMut<'_>) {
 mod tests {
     use super::*;
 
-    /// The lean tails of rank-one and rank-two levels (per-level mode) give the general
-    /// path's results bit for bit, for every size they cover, with projected and unit
-    /// (joint-selection) rows, with and without `J̇`, and a last level that takes the
-    /// remaining-space basis.
+    /// The lean tails of rank-one and rank-two levels and the lean velocities and
+    /// coupling (per-level mode) give the general path's results bit for bit, for every
+    /// size they cover, with projected and unit (joint-selection) rows, with and without
+    /// `J̇`, and a last level that takes the remaining-space basis.
     #[test]
     fn lean_level_tails_equal_the_general_path() {
         let mut seed = 0x0123_4567_89ab_cdef_u64;
@@ -2183,6 +2326,7 @@ mod tests {
                     assert_eq!(h.levels()[4].basis(), BasisKind::Remaining);
                 }
                 let mut out: Vec<f64> = h.tau_mu().iter().copied().collect();
+                out.extend(h.coriolis_velocity().iter().copied());
                 for lvl in h.levels() {
                     let k = lvl.rank();
                     out.push(k as f64);
@@ -2191,6 +2335,7 @@ mod tests {
                     out.extend_from_slice(&lvl.zdt.as_slice()[..k * n]);
                     out.extend_from_slice(&lvl.v.as_slice()[..k]);
                     out.extend(lvl.coupling_velocity().iter().copied());
+                    out.extend(lvl.qd_share.iter().copied());
                     out.push(lvl.kinetic());
                 }
                 outputs.push(out);
