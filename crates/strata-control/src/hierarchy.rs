@@ -799,6 +799,14 @@ impl Hierarchy {
     pub(crate) fn project_forces(&mut self, m: &DMatrix<f64>) -> Result<()> {
         let n = self.n;
         let r = self.levels.len();
+        if self.lean_tails && (2..=8).contains(&n) && self.stack.offsets.len() >= r {
+            strata_linalg::by_size!(
+                n,
+                project_forces_sized(self, m.as_slice()),
+                unreachable!("n in 2..=8")
+            );
+            return Ok(());
+        }
         let ldf = self.f_all.nrows();
         for (i, lvl) in self.levels.iter().enumerate() {
             let (f, s) = (
@@ -1450,6 +1458,59 @@ fn velocities_per_level<const N: usize>(
     h.cq.as_mut_slice().copy_from_slice(&cq);
     h.tau_mu.as_mut_slice().copy_from_slice(&times(m, &acc));
     Ok(())
+}
+
+/// [`Hierarchy::project_forces`] at the compile-time size `N = n ≤ 8`, level by level on
+/// whole columns: the general form's sums in its order (bit for bit) without its product
+/// calls and passes over the stacked storage.
+// (Index loops: they spell out the kernels' order of operations, which is the point.)
+#[allow(clippy::needless_range_loop)]
+#[inline(never)]
+fn project_forces_sized<const N: usize>(h: &mut Hierarchy, m: &[f64]) {
+    let col = |v: &[f64], j: usize| -> [f64; N] { v[j * N..j * N + N].try_into().expect("N") };
+    let ldf = h.f_all.nrows();
+    let (zt, xt) = (h.stack.zt.as_slice(), h.stack.xt.as_slice());
+    let (f_all, p_all) = (h.f_all.as_slice(), h.p_all.as_mut_slice());
+    for ((i, lvl), &(off, k)) in h.levels.iter().enumerate().zip(&h.stack.offsets) {
+        // s = J_iᵀ F_i (a scalar task's column scaled).
+        let (f, jt) = (&f_all[i * ldf..i * ldf + lvl.m], lvl.jt.as_slice());
+        let mut s = [0.0; N];
+        if lvl.m == 1 {
+            let j0 = col(jt, 0);
+            for t in 0..N {
+                s[t] = f[0] * j0[t];
+            }
+        } else {
+            for (l, &fl) in f.iter().enumerate() {
+                let jl = col(jt, l);
+                for t in 0..N {
+                    s[t] += jl[t] * fl;
+                }
+            }
+        }
+        // T_i = X_iᵀ (Z_i s) (first column scaled, then the others added), τ_i^p = M T_i.
+        let mut t_i = [0.0; N];
+        for c in off..off + k {
+            let zc = col(zt, c);
+            let rc: f64 = (0..N).map(|l| zc[l] * s[l]).sum();
+            let xc = col(xt, c);
+            for t in 0..N {
+                if c == off {
+                    t_i[t] = rc * xc[t];
+                } else {
+                    t_i[t] += rc * xc[t];
+                }
+            }
+        }
+        let mut p = [0.0; N];
+        for l in 0..N {
+            let ml = col(m, l);
+            for t in 0..N {
+                p[t] += ml[t] * t_i[l];
+            }
+        }
+        p_all[i * N..i * N + N].copy_from_slice(&p);
+    }
 }
 
 /// Step-wide inputs of [`level_basis`].
@@ -2259,12 +2320,12 @@ fn symmetrize(mut a: MatMut<'_>) {
 mod tests {
     use super::*;
 
-    /// The lean tails of rank-one and rank-two levels and the lean velocities and
-    /// coupling (per-level mode) give the general path's results bit for bit, for every
-    /// size they cover, with projected and unit (joint-selection) rows, with and without
-    /// `J̇`, and a last level that takes the remaining-space basis.
+    /// The lean tails of rank-one and rank-two levels, the lean velocities and coupling
+    /// (per-level mode) and the lean projected forces give the general path's results bit
+    /// for bit, for every size they cover, with projected and unit (joint-selection)
+    /// rows, with and without `J̇`, and a last level that takes the remaining-space basis.
     #[test]
-    fn lean_level_tails_equal_the_general_path() {
+    fn lean_paths_equal_the_general_path() {
         let mut seed = 0x0123_4567_89ab_cdef_u64;
         let mut next = || {
             seed ^= seed << 13;
@@ -2327,6 +2388,15 @@ mod tests {
                 }
                 let mut out: Vec<f64> = h.tau_mu().iter().copied().collect();
                 out.extend(h.coriolis_velocity().iter().copied());
+                for (i, &d) in dims.iter().enumerate() {
+                    for (a, f) in h.force_slot(i).iter_mut().enumerate() {
+                        *f = 0.3 * a as f64 - 0.7 + 0.1 * i as f64 * d as f64;
+                    }
+                }
+                h.project_forces(&m).unwrap();
+                for i in 0..dims.len() {
+                    out.extend_from_slice(h.projected(i));
+                }
                 for lvl in h.levels() {
                     let k = lvl.rank();
                     out.push(k as f64);
