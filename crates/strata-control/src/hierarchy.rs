@@ -1993,6 +1993,32 @@ fn rank_one_level(
     pj: &mut Projector,
 ) -> Result<()> {
     let n = pj.n.nrows();
+    strata_linalg::by_size!(
+        n,
+        rank_one_level_sized(lvl, kind, remaining, pj),
+        rank_one_level_loops(n, lvl, kind, remaining, pj)
+    );
+    Ok(())
+}
+
+#[inline(never)]
+fn rank_one_level_sized<const N: usize>(
+    lvl: &mut LevelDecoupling,
+    kind: BasisKind,
+    remaining: usize,
+    pj: &mut Projector,
+) {
+    rank_one_level_loops(N, lvl, kind, remaining, pj)
+}
+
+#[inline(always)]
+fn rank_one_level_loops(
+    n: usize,
+    lvl: &mut LevelDecoupling,
+    kind: BasisKind,
+    remaining: usize,
+    pj: &mut Projector,
+) {
     let p = lvl.perm[0];
     let unit = kind == BasisKind::Remaining || lvl.is_selection;
     let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
@@ -2029,29 +2055,37 @@ fn rank_one_level(
             jpt[p] = 1.0;
         }
     }
-    // Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ (a column of Ṅ for a unit row).
+    // Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ (a column of Ṅ for a unit row); the products' sums as the
+    // product kernels form them (sequential over the columns of Ṅ and N).
+    let zd = &mut lvl.zdt.as_mut_slice()[..n];
     if unit {
-        lvl.zdt.as_mut_slice()[..n].copy_from_slice(pj.ndot.column(c).as_slice());
+        zd.copy_from_slice(&pj.ndot.as_slice()[c * n..c * n + n]);
     } else {
-        let mut zdt = MatMut::from(&mut lvl.zdt).left(1);
-        let jpt = MatRef::from(&lvl.jpt).left(1);
-        gemm(
-            1.0,
-            MatRef::from(&pj.ndot),
-            Op::N,
-            jpt,
-            Op::N,
-            0.0,
-            zdt.reborrow(),
-        )?;
+        let (nd, jp) = (&pj.ndot.as_slice()[..n * n], &lvl.jpt.as_slice()[..n]);
+        zd.fill(0.0);
+        for (l, &jl) in jp.iter().enumerate() {
+            for (zt, &a) in zd.iter_mut().zip(&nd[l * n..l * n + n]) {
+                *zt += a * jl;
+            }
+        }
         if !jpdot_zero {
-            let jpdt = MatRef::from(&lvl.jpdt).left(1);
-            gemm(1.0, MatRef::from(&pj.n), Op::N, jpdt, Op::N, 1.0, zdt)?;
+            let (nm, jpd) = (&pj.n.as_slice()[..n * n], &lvl.jpdt.as_slice()[..n]);
+            let acc = &mut lvl.tmp.as_mut_slice()[..n];
+            acc.fill(0.0);
+            for (l, &jl) in jpd.iter().enumerate() {
+                for (at, &a) in acc.iter_mut().zip(&nm[l * n..l * n + n]) {
+                    *at += a * jl;
+                }
+            }
+            for (zt, &at) in zd.iter_mut().zip(acc.iter()) {
+                *zt = 1.0 * at + 1.0 * *zt;
+            }
         }
     }
     if 1 < remaining {
         // λ̇ = ż · j_p + z · j̇_p (sequential sums, as the general path's single-entry
-        // products), then the lower levels' N and Ṅ.
+        // products), then the lower levels' N and Ṅ: N −= z xᵀ, Ṅ −= b xᵀ + x bᵀ with
+        // b = ż − ½ λ̇ x.
         let (z, zd, jp, jpd) = (
             &lvl.zt.as_slice()[..n],
             &lvl.zdt.as_slice()[..n],
@@ -2067,9 +2101,10 @@ fn rank_one_level(
             lamdot += z.iter().zip(jpd).fold(0.0, |acc, (a, b)| acc + a * b);
         }
         lvl.lamdot[(0, 0)] = lamdot;
-        pj.remove(lvl, 1)?;
+        let x = &lvl.xt.as_slice()[..n];
+        let (nm, ndm) = (pj.n.as_mut_slice(), pj.ndot.as_mut_slice());
+        remove_rank_one(nm, ndm, z, x, zd, 0.5 * lamdot);
     }
-    Ok(())
 }
 
 /// `Σ_l x_l y_l` in the two-lane partial sums of the product kernel's 2 × 2 dots (so
@@ -2333,9 +2368,10 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
-        for n in 3..=8 {
+        for (n, scalar_rate) in (3..=8).flat_map(|n| [(n, false), (n, true)]) {
             // Levels: a dense rank-two task, a joint selection of two joints, a dense
-            // scalar task, a selected joint, and a last level with the remaining space.
+            // scalar task (with or without J̇), a selected joint, and a last level with the
+            // remaining space.
             let dims = [2, 2, 1, 1, n];
             let r = DMatrix::from_fn(n, n, |_, _| next());
             let m = &r * r.transpose() + DMatrix::identity(n, n) * n as f64;
@@ -2371,7 +2407,7 @@ mod tests {
                         }
                         _ => {
                             lvl.j = DMatrix::from_fn(rows, cols, |_, _| rnd());
-                            lvl.jdot = if i == 2 {
+                            lvl.jdot = if i == 2 && !scalar_rate {
                                 DMatrix::zeros(rows, cols)
                             } else {
                                 DMatrix::from_fn(rows, cols, |_, _| rnd())
