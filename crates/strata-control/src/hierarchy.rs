@@ -55,6 +55,15 @@
 //! Row-stacked matrices (`J`, `Z`, `Ż`, `X`, …) are stored transposed (`n × k`,
 //! column-major), so every row is contiguous and every product runs in the contiguous
 //! kernels of [`strata_linalg::strided`].
+//!
+//! # Small robots
+//! For `n ≤ 8` in per-level mode, the tails of rank-one and rank-two levels, the
+//! velocities and coupling, and the projected forces run in lean forms at a compile-time
+//! `n`: the general path's operations in its order on whole columns, without its product
+//! calls, views and copies (which cost several times this arithmetic at these sizes), so
+//! their results are the general path's bit for bit (a unit test compares them). A level
+//! whose `J̇` was not evaluated (see [`Hierarchy::compute`] and the controller's
+//! prediction of the remaining-space basis) is reported before anything reads it.
 
 use crate::error::Result;
 use nalgebra::{DMatrix, DVector};
@@ -300,8 +309,9 @@ pub struct Hierarchy {
     /// Whether the per-level `Ż_i` (and `Λ̇_i`) are formed: a diagnostic (the control step
     /// gets `Ż_iᵀ v_i` without them).
     want_zdot: bool,
-    /// Rank-one and rank-two levels in per-level mode take their lean tails (off only in
-    /// the test that checks them against the general path).
+    /// For `n ≤ 8`: rank-one and rank-two levels in per-level mode take their lean tails,
+    /// and the per-level velocities and the projected forces their lean forms (off only
+    /// in the test that checks them bit for bit against the general path).
     lean_tails: bool,
     coupling: CouplingMethod,
     /// `W = U⁻ᵀ V` and the `K × L` / `n × L` products of the coupling velocities.
