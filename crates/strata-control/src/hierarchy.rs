@@ -61,7 +61,8 @@
 //! velocities and coupling, and the projected forces run in lean forms at a compile-time
 //! `n`: the general path's operations in its order on whole columns, without its product
 //! calls, views and copies (which cost several times this arithmetic at these sizes), so
-//! their results are the general path's bit for bit (a unit test compares them). A level
+//! their results are the general path's bit for bit (a unit test compares them; the
+//! kernels' scalings by `α = β = 1` are exact and left out). A level
 //! whose `J̇` was not evaluated (see [`Hierarchy::compute`] and the controller's
 //! prediction of the remaining-space basis) is reported before anything reads it.
 
@@ -1442,7 +1443,7 @@ fn velocities_per_level<const N: usize>(
     for i in 0..nl {
         let a = col(a_all, i);
         for t in 0..N {
-            tmp[t] += 1.0 * a[t];
+            tmp[t] += a[t];
         }
     }
     let r = &mut h.y_all.as_mut_slice()[..kk];
@@ -2088,7 +2089,7 @@ fn rank_one_level_loops(
                 }
             }
             for (zt, &at) in zd.iter_mut().zip(acc.iter()) {
-                *zt = 1.0 * at + 1.0 * *zt;
+                *zt += at;
             }
         }
     }
@@ -2212,7 +2213,7 @@ fn rank_two_level<const N: usize>(
                 }
             }
             for t in 0..N {
-                acc[t] = 1.0 * acc2[t] + 1.0 * (1.0 * acc[t]);
+                acc[t] += acc2[t];
             }
         }
         zd[row] = acc;
@@ -2236,10 +2237,10 @@ fn rank_two_level<const N: usize>(
             ld[r][c] = if unit {
                 zd[r][lvl.unit_cols[c]]
             } else {
-                1.0 * dot_two_lanes(&zd[r], &jp[c])
+                dot_two_lanes(&zd[r], &jp[c])
             };
             if !jpdot_zero {
-                ld[r][c] = 1.0 * dot_two_lanes(&z[r], &jpd[c]) + 1.0 * ld[r][c];
+                ld[r][c] += dot_two_lanes(&z[r], &jpd[c]);
             }
         }
     }
@@ -2258,7 +2259,7 @@ fn rank_two_level<const N: usize>(
             let mut acc = 0.0;
             acc += x[0][t] * ld[0][j];
             acc += x[1][t] * ld[1][j];
-            b[t] = -0.5 * acc + 1.0 * zd[j][t];
+            b[t] = -0.5 * acc + zd[j][t];
         }
         let (nm, ndm) = (pj.n.as_mut_slice(), pj.ndot.as_mut_slice());
         remove_rank_one(nm, ndm, &z[j], &x[j], &b, 0.0);
