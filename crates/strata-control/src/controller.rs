@@ -262,6 +262,9 @@ pub struct LevelState {
     /// Rank kept this step.
     pub rank: usize,
     tanked: bool,
+    /// One Euclidean coordinate with a quadratic or unilateral spring and a given 1 × 1
+    /// damping: the control law's scalar form applies (see [`LevelState::scalar_pass_one`]).
+    scalar: bool,
     latched_beta: Option<f64>,
     /// Every task of the level has a constant Jacobian ([`Task::constant_jacobian`]),
     /// and whether `J`, `J̇` in the hierarchy already hold it.
@@ -312,6 +315,128 @@ impl LevelState {
             }
         }
         d
+    }
+
+    /// Whether the scalar form of the control law applies (see [`Self::scalar`]).
+    fn is_scalar(&self) -> bool {
+        self.x_dot.len() == 1
+            && self.blocks.len() == 1
+            && self.blocks[0].geometry == Geometry::Euclidean
+            && !matches!(self.blocks[0].potential, PotentialKind::Rotation(_))
+            && self.damping_ratio.is_none()
+            && self.k_quad.len() == 1
+            && self.damping.len() == 1
+    }
+
+    /// Pass 1 of the control law for a scalar level: the general pass's operations on
+    /// the single entries, in its order (its single-entry products and dots are sums
+    /// from zero, kept as `0.0 + a b`), so the results are bit for bit the same without
+    /// the block dispatch, the vector views and the product calls, which cost several
+    /// times this arithmetic. Returns the tank-flow coefficients `(base, c)` of a tanked
+    /// level.
+    #[inline(always)]
+    fn scalar_pass_one(
+        &mut self,
+        j: &DMatrix<f64>,
+        qd: &[f64],
+        qd_share: &[f64],
+        clutch: Clutch,
+        h: f64,
+    ) -> Result<Option<(f64, f64)>> {
+        mat_vec(j, qd, self.x_dot.as_mut_slice())?;
+        mat_vec(j, qd_share, self.kappa.as_mut_slice())?;
+        let (xd, kappa) = (self.x_dot[0], self.kappa[0]);
+        let w = xd - kappa;
+        self.w[0] = w;
+        let b = &self.blocks[0];
+        let (x, target) = (self.x[0], self.target[0]);
+        self.error = match b.potential {
+            PotentialKind::Unilateral { bound, below, .. } => {
+                let e = x - bound;
+                if (below && e < 0.0) || (!below && e > 0.0) {
+                    e * e
+                } else {
+                    0.0
+                }
+            }
+            _ => (x - target).powi(2),
+        }
+        .sqrt();
+        let c0 = if self.tanked { self.x_hat[0] } else { x };
+        let diff = match b.potential {
+            PotentialKind::Quadratic => c0 - target,
+            _ => 0.0,
+        };
+        let mut grad = 0.0 + self.k_quad[0] * diff;
+        let mut v = 0.5 * (0.0 + diff * grad);
+        if let PotentialKind::Unilateral { k, bound, below } = b.potential {
+            let e = c0 - bound;
+            let active = (below && e < 0.0) || (!below && e > 0.0);
+            grad = if active { k * e } else { 0.0 };
+            v += if active { 0.5 * k * e * e } else { 0.0 };
+        }
+        self.diff[0] = diff;
+        self.grad[0] = grad;
+        self.potential = v;
+        if !self.tanked {
+            self.deviation = 0.0;
+            self.w_hat[0] = w;
+            self.beta = 1.0;
+            return Ok(None);
+        }
+        let dev = x - self.x_hat[0];
+        self.tmp_m2[0] = dev;
+        self.deviation = (0.0 + (0.0 + dev * dev)).sqrt();
+        let w_hat = w + self.drift_gain * dev;
+        self.w_hat[0] = w_hat;
+        // flow(β) = κᵀDκ + β ŵᵀ(Dκ − ∇V)
+        let dk = 0.0 + self.damping[0] * kappa;
+        let base = 0.0 + kappa * dk;
+        let t = dk - grad;
+        self.tmp_m[0] = t;
+        let c = 0.0 + w_hat * t;
+        if let Some(p) = self.tank_params {
+            let mut beta = self
+                .latched_beta
+                .unwrap_or_else(|| clutch_value(clutch, self.tank, &p));
+            if c < 0.0 {
+                beta = beta.min(((self.tank + h * base) / (h * -c)).max(0.0));
+            }
+            self.beta = beta;
+        }
+        Ok(Some((base, c)))
+    }
+
+    /// Pass 2 of the control law for a scalar level (as [`Self::scalar_pass_one`]): `x̂̇`,
+    /// `F = −∇V − D x̂̇`, the tank flow and valve. Returns the flow of a tanked level.
+    #[inline(always)]
+    fn scalar_pass_two(&mut self) -> Option<f64> {
+        let xhd = if self.tanked {
+            self.kappa[0] + self.beta * self.w_hat[0]
+        } else {
+            self.x_dot[0]
+        };
+        self.x_hat_dot[0] = xhd;
+        let dx = 0.0 + self.damping[0] * xhd;
+        self.tmp_m[0] = dx;
+        let f = -self.grad[0] - dx;
+        self.force[0] = f;
+        if !self.tanked {
+            self.flow = 0.0;
+            self.alpha = 0.0;
+            self.tank_rate = 0.0;
+            return None;
+        }
+        self.flow = (0.0 + xhd * dx) + self.beta * (0.0 + self.w_hat[0] * f);
+        if let Some(p) = self.tank_params {
+            self.alpha = if self.tank >= p.max && self.flow > 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+            self.tank_rate = (1.0 - self.alpha) * self.flow;
+        }
+        Some(self.flow)
     }
 
     /// `tmp_m = D_i y` for `y` = `κ_i` or `x̂̇_i`.
@@ -691,12 +816,16 @@ impl Controller {
                 kinetic: 0.0,
                 rank: 0,
                 tanked,
+                scalar: false,
                 latched_beta: None,
                 jacobian_constant: spec.tasks.iter().all(|t| t.task.constant_jacobian()),
                 jacobian_held: false,
                 rate_needed: true,
                 damping_design,
             });
+            if let Some(l) = levels.last_mut() {
+                l.scalar = l.is_scalar();
+            }
             specs.push(spec.tasks.into_iter().map(|t| t.task).collect::<Vec<_>>());
         }
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
@@ -1041,6 +1170,20 @@ impl Controller {
             let hl = &self.hierarchy.levels[li];
             lvl.rank = hl.rank;
             lvl.kinetic = hl.kinetic;
+            if lvl.scalar {
+                let flow = lvl.scalar_pass_one(
+                    &hl.j,
+                    qd.as_slice(),
+                    hl.qd_share.as_slice(),
+                    self.clutch,
+                    h,
+                )?;
+                if let Some((base, c)) = flow {
+                    base_sum += base;
+                    c_sum += c;
+                }
+                continue;
+            }
             mat_vec(&hl.j, qd.as_slice(), lvl.x_dot.as_mut_slice())?;
             mat_vec(&hl.j, hl.qd_share.as_slice(), lvl.kappa.as_mut_slice())?;
             for ((w, xd), k) in lvl
@@ -1198,6 +1341,13 @@ impl Controller {
         }
         let mut flow_sum = 0.0;
         for (li, lvl) in self.levels.iter_mut().enumerate() {
+            if lvl.scalar {
+                if let Some(flow) = lvl.scalar_pass_two() {
+                    flow_sum += flow;
+                }
+                self.hierarchy.force_slot(li)[0] = lvl.force[0];
+                continue;
+            }
             if lvl.tanked {
                 copy(&mut lvl.x_hat_dot, &lvl.kappa);
                 add_scaled(&mut lvl.x_hat_dot, lvl.beta, &lvl.w_hat);
@@ -1520,5 +1670,117 @@ impl Controller {
         }
         self.period = period;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets;
+    use nalgebra::DVector;
+
+    /// A small deterministic generator in [-1, 1).
+    fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The scalar form of the control law gives the general form's torques, state
+    /// derivative and per-level report bit for bit, on the paper's hierarchy (four scalar
+    /// levels, one of them unilateral) for all three controllers: at random states, with
+    /// `x̂ ≠ x`, tanks from empty (the clutch limits β) to full (the valve opens), and
+    /// configurations near the straight singular one where the unilateral spring acts.
+    #[test]
+    fn scalar_law_equals_the_general_law() {
+        let model = strata_dynamics::builtin::paper_planar6();
+        let q0 = DVector::from_column_slice(&strata_dynamics::builtin::PAPER_PLANAR6_Q0);
+        let mut seed = 7u64;
+        for kind in [
+            ControllerKind::Classical,
+            ControllerKind::LocalTanks,
+            ControllerKind::GlobalTank,
+        ] {
+            let config = || {
+                let mut cfg =
+                    ControllerConfig::new(kind, presets::paper_simulation_levels(&model).unwrap());
+                cfg.global_tank = Some(presets::paper_simulation_global_tank());
+                cfg
+            };
+            let mut scalar = Controller::new(model.clone(), config()).unwrap();
+            let mut general = Controller::new(model.clone(), config()).unwrap();
+            for l in &mut general.levels {
+                l.scalar = false;
+            }
+            assert_eq!(scalar.levels.iter().filter(|l| l.scalar).count(), 4);
+            let ns = scalar.state_len();
+            let (mut active, mut clipped, mut valve) = (0, 0, 0);
+            for step in 0..200 {
+                // Every other state near the straight configuration (m_kin small).
+                let spread = if step % 2 == 0 { 1.0 } else { 0.15 };
+                let base = if step % 2 == 0 {
+                    q0.clone()
+                } else {
+                    DVector::from_column_slice(&[0.4, 0.0, 0.0, 0.0, 0.0, 0.0])
+                };
+                let q = DVector::from_fn(6, |i, _| base[i] + spread * uniform(&mut seed));
+                let qd = DVector::from_fn(6, |_, _| 2.0 * uniform(&mut seed));
+                if ns > 0 {
+                    // x̂ a little off this state's x; tank energies from 0 to beyond E_max.
+                    scalar.evaluate(&q, &qd).unwrap();
+                    let mut s = Vec::with_capacity(ns);
+                    for l in scalar.levels.iter().filter(|l| l.tanked) {
+                        s.extend(l.x.iter().map(|x| x + 0.05 * uniform(&mut seed)));
+                    }
+                    for l in scalar.levels.iter().filter(|l| l.tank_params.is_some()) {
+                        s.push((l.tank + 0.3 * uniform(&mut seed)).abs());
+                    }
+                    if scalar.global.is_some() {
+                        s.push((scalar.global_energy + 0.5 * uniform(&mut seed)).abs());
+                    }
+                    scalar.read_state(&s).unwrap();
+                    general.read_state(&s).unwrap();
+                }
+                let a = scalar.evaluate(&q, &qd).unwrap().clone();
+                let b = general.evaluate(&q, &qd).unwrap().clone();
+                assert_eq!(a, b, "{kind:?}: torques differ at q = {q}");
+                let (mut da, mut db) = (vec![0.0; ns], vec![0.0; ns]);
+                scalar.write_state_derivative(&mut da).unwrap();
+                general.write_state_derivative(&mut db).unwrap();
+                assert_eq!(da, db, "{kind:?}: state derivatives differ");
+                for (la, lb) in scalar.levels.iter().zip(&general.levels) {
+                    let report = |l: &LevelState| {
+                        [
+                            l.error,
+                            l.potential,
+                            l.deviation,
+                            l.beta,
+                            l.alpha,
+                            l.flow,
+                            l.tank_rate,
+                            l.kinetic,
+                        ]
+                    };
+                    assert_eq!(report(la), report(lb), "{kind:?}");
+                    assert_eq!(la.force, lb.force);
+                    assert_eq!(la.x_hat_dot, lb.x_hat_dot);
+                    assert_eq!(la.w_hat, lb.w_hat);
+                    if la.scalar && la.grad[0] != 0.0 && la.diff[0] == 0.0 {
+                        active += 1;
+                    }
+                    if la.tanked && la.beta > 0.0 && la.beta < 1.0 {
+                        clipped += 1;
+                    }
+                    if la.alpha == 1.0 {
+                        valve += 1;
+                    }
+                }
+            }
+            assert!(active > 0, "{kind:?}: the unilateral spring never acted");
+            if kind == ControllerKind::LocalTanks {
+                assert!(clipped > 0 && valve > 0, "{clipped} {valve}");
+            }
+        }
     }
 }
