@@ -456,8 +456,8 @@ impl LevelState {
 }
 
 /// `y = A x`. For a single row of at most 8 entries (the products of a scalar task: `J q̇`,
-/// `K e`, `D ẋ`) the sum is formed here, in the order the product kernel uses for it
-/// (sequential, from 0), without the kernel call's set-up.
+/// `K e`, `D ẋ`), and for up to 8 rows, the sums are formed here, in the order the
+/// product kernel uses for them (sequential, from 0), without the kernel call's set-up.
 #[inline(always)]
 fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
     if a.nrows() == 1 && a.ncols() <= 8 && x.len() == a.ncols() && y.len() == 1 {
@@ -466,6 +466,19 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
             acc += ai * xi;
         }
         y[0] = acc;
+        return Ok(());
+    }
+    let m = a.nrows();
+    if (1..=8).contains(&m) && x.len() == a.ncols() && y.len() == m {
+        // A few rows (a planar or spatial position, its stiffness and damping): the
+        // product kernel's column sweep, its sums from 0 in the same order.
+        let mut acc = [0.0; 8];
+        for (col, &xl) in a.as_slice().chunks_exact(m).zip(x) {
+            for (at, &ct) in acc.iter_mut().zip(col) {
+                *at += ct * xl;
+            }
+        }
+        y.copy_from_slice(&acc[..m]);
         return Ok(());
     }
     strided::gemm(
