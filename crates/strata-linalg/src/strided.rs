@@ -525,6 +525,27 @@ fn gemm_square<const N: usize>(
     beta: f64,
     c: &mut MatMut<'_>,
 ) {
+    if a.ld == N && a.data.len() >= N * N {
+        // A whole matrix (the usual case): constant indices into `a`, no bounds checks.
+        let a = MatRef {
+            data: &a.data[..N * N],
+            ld: N,
+            ..a
+        };
+        gemm_square_columns::<N>(alpha, a, b, beta, c)
+    } else {
+        gemm_square_columns::<N>(alpha, a, b, beta, c)
+    }
+}
+
+#[inline(always)]
+fn gemm_square_columns<const N: usize>(
+    alpha: f64,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    beta: f64,
+    c: &mut MatMut<'_>,
+) {
     let lda = a.ld;
     for j in 0..c.ncols {
         let bj: &[f64; N] = b.data[j * b.ld..j * b.ld + N]
@@ -900,7 +921,13 @@ pub fn cholesky_in_place(a: MatMut<'_>, tol: f64) -> Result<()> {
 /// [`cholesky_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
 #[inline(never)]
 fn cholesky_sized<const N: usize>(data: &mut [f64], ld: usize, tol: f64) -> Result<()> {
-    cholesky_loops(N, data, ld, tol)
+    if ld == N && data.len() >= N * N {
+        // A whole matrix (the usual case): every index a constant, so the loops unroll
+        // without bounds checks.
+        cholesky_loops(N, &mut data[..N * N], N, tol)
+    } else {
+        cholesky_loops(N, data, ld, tol)
+    }
 }
 
 #[inline(always)]
@@ -958,7 +985,17 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
 /// [`cholesky_solve_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
 #[inline(never)]
 fn cholesky_solve_sized<const N: usize>(l: MatRef<'_>, b: &mut MatMut<'_>) {
-    cholesky_solve_loops(N, l, b)
+    if l.ld == N && l.data.len() >= N * N {
+        // A whole factor: constant indices (as in `cholesky_sized`).
+        let l = MatRef {
+            data: &l.data[..N * N],
+            ld: N,
+            ..l
+        };
+        cholesky_solve_loops(N, l, b)
+    } else {
+        cholesky_solve_loops(N, l, b)
+    }
 }
 
 #[inline(always)]
@@ -1107,7 +1144,12 @@ pub fn cholesky_inverse(l: MatRef<'_>, out: MatMut<'_>) -> Result<()> {
 /// [`cholesky_inverse_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
 #[inline(never)]
 fn cholesky_inverse_sized<const N: usize>(x: &mut [f64], ld: usize, ls: &[f64], ldl: usize) {
-    cholesky_inverse_loops(N, x, ld, ls, ldl)
+    if ld == N && ldl == N && x.len() >= N * N && ls.len() >= N * N {
+        // Whole matrices: constant indices (as in `cholesky_sized`).
+        cholesky_inverse_loops(N, &mut x[..N * N], N, &ls[..N * N], N)
+    } else {
+        cholesky_inverse_loops(N, x, ld, ls, ldl)
+    }
 }
 
 #[inline(always)]
@@ -1212,6 +1254,20 @@ mod tests {
                     .unwrap();
                     let want = big.rows(0, s) * &b * 0.5 + &c0 * beta;
                     assert!((&c - &want).norm() < 1e-13, "s = {s}, n = {n}, β = {beta}");
+                    // A whole contiguous `a` (constant indices): the same bits.
+                    let whole = big.rows(0, s).into_owned();
+                    let mut cw = c0.clone();
+                    gemm(
+                        0.5,
+                        MatRef::from(&whole),
+                        Op::N,
+                        MatRef::from(&b),
+                        Op::N,
+                        beta,
+                        MatMut::from(&mut cw),
+                    )
+                    .unwrap();
+                    assert_eq!(cw, c, "s = {s}, n = {n}, β = {beta}");
                 }
             }
         }
@@ -1320,6 +1376,16 @@ mod tests {
         let mut x = rhs.clone();
         cholesky_solve_in_place(MatRef::from(&l).top(n), MatMut::from(&mut x)).unwrap();
         assert!((&spd * &x - &rhs).norm() < 1e-11);
+        // Whole contiguous matrices take the constant-index forms: bit for bit the same.
+        let mut lc = spd.clone();
+        cholesky_in_place(MatMut::from(&mut lc), 0.0).unwrap();
+        assert_eq!(lc, lv, "n = {n}: factor");
+        let mut invc = DMatrix::zeros(n, n);
+        cholesky_inverse(MatRef::from(&lc), MatMut::from(&mut invc)).unwrap();
+        assert_eq!(invc, inv, "n = {n}: inverse");
+        let mut xc = rhs.clone();
+        cholesky_solve_in_place(MatRef::from(&lc), MatMut::from(&mut xc)).unwrap();
+        assert_eq!(xc, x, "n = {n}: solve");
         let mut bad = -DMatrix::<f64>::identity(2, 2);
         assert!(cholesky_in_place(MatMut::from(&mut bad), 0.0).is_err());
     }
