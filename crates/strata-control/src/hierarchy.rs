@@ -1351,11 +1351,11 @@ fn velocities_per_level<const N: usize>(
     let col = |v: &[f64], j: usize| -> [f64; N] { v[j * N..j * N + N].try_into().expect("N") };
     // a x as the product kernel forms it: sequential sums over the columns of a.
     let times = |a: &[f64], x: &[f64; N]| -> [f64; N] {
+        let a = square::<N>(a);
         let mut acc = [0.0; N];
         for l in 0..N {
-            let al = col(a, l);
             for t in 0..N {
-                acc[t] += al[t] * x[l];
+                acc[t] += a[l][t] * x[l];
             }
         }
         acc
@@ -1471,6 +1471,13 @@ fn velocities_per_level<const N: usize>(
     Ok(())
 }
 
+/// The `N × N` column-major matrix at the start of `v` as its columns (one length check,
+/// then constant indices: the lean paths' products unroll without bounds checks).
+#[inline(always)]
+fn square<const N: usize>(v: &[f64]) -> &[[f64; N]; N] {
+    v[..N * N].as_chunks::<N>().0.try_into().expect("N columns")
+}
+
 /// [`Hierarchy::project_forces`] at the compile-time size `N = n ≤ 8`, level by level on
 /// whole columns: the general form's sums in its order (bit for bit) without its product
 /// calls and passes over the stacked storage.
@@ -1513,11 +1520,10 @@ fn project_forces_sized<const N: usize>(h: &mut Hierarchy, m: &[f64]) {
                 }
             }
         }
-        let mut p = [0.0; N];
+        let (m, mut p) = (square::<N>(m), [0.0; N]);
         for l in 0..N {
-            let ml = col(m, l);
             for t in 0..N {
-                p[t] += ml[t] * t_i[l];
+                p[t] += m[l][t] * t_i[l];
             }
         }
         p_all[i * N..i * N + N].copy_from_slice(&p);
@@ -2196,20 +2202,21 @@ fn rank_two_level<const N: usize>(
             zd[row] = col(pj.ndot.as_slice(), lvl.unit_cols[row]);
             continue;
         }
-        let (nd, nm) = (pj.ndot.as_slice(), pj.n.as_slice());
+        let (nd, nm) = (
+            square::<N>(pj.ndot.as_slice()),
+            square::<N>(pj.n.as_slice()),
+        );
         let mut acc = [0.0; N];
         for l in 0..N {
-            let c = col(nd, l);
             for t in 0..N {
-                acc[t] += c[t] * jp[row][l];
+                acc[t] += nd[l][t] * jp[row][l];
             }
         }
         if !jpdot_zero {
             let mut acc2 = [0.0; N];
             for l in 0..N {
-                let c = col(nm, l);
                 for t in 0..N {
-                    acc2[t] += c[t] * jpd[row][l];
+                    acc2[t] += nm[l][t] * jpd[row][l];
                 }
             }
             for t in 0..N {
