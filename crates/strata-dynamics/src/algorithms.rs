@@ -222,8 +222,39 @@ pub fn compute_all_terms(
     let g = model.gravity();
     let gravity_free = g == Vector3::zeros();
     let n = model.nv();
-    let m = data.mass_matrix.as_mut_slice();
-    let c = data.coriolis_matrix.as_mut_slice();
+    strata_linalg::by_size!(
+        n,
+        mass_and_coriolis_sized(model, data, &g, gravity_free),
+        mass_and_coriolis(n, model, data, &g, gravity_free)
+    );
+    mass_matrix_dot_from_coriolis(data);
+    Ok(())
+}
+
+/// [`mass_and_coriolis`] at the compile-time size `N = n ≤ 8` (constant strides into
+/// `M` and `C`, so their stores need no bounds checks).
+#[inline(never)]
+fn mass_and_coriolis_sized<const N: usize>(
+    model: &Model,
+    data: &mut Data,
+    g: &Vector3<f64>,
+    gravity_free: bool,
+) {
+    mass_and_coriolis(N, model, data, g, gravity_free)
+}
+
+/// `M`, `C` and `g` of [`compute_all_terms`] from the composite inertias and factors:
+/// for each joint `k`, its entries with every ancestor `i` (and itself).
+#[inline(always)]
+fn mass_and_coriolis(
+    n: usize,
+    model: &Model,
+    data: &mut Data,
+    g: &Vector3<f64>,
+    gravity_free: bool,
+) {
+    let m = &mut data.mass_matrix.as_mut_slice()[..n * n];
+    let c = &mut data.coriolis_matrix.as_mut_slice()[..n * n];
     m.fill(0.0);
     c.fill(0.0);
     for k in 0..n {
@@ -239,7 +270,7 @@ pub fn compute_all_terms(
         data.gravity_torque[k] = if gravity_free {
             0.0
         } else {
-            gravity_component(ycrb, s_k, &g)
+            gravity_component(ycrb, s_k, g)
         };
         for &i in support {
             let s_i = &data.motion_subspace[i];
@@ -253,8 +284,6 @@ pub fn compute_all_terms(
                 f.dot(&data.motion_subspace_dot[j]) + b.dot(&ang(&data.motion_subspace[j]));
         }
     }
-    mass_matrix_dot_from_coriolis(data);
-    Ok(())
 }
 
 /// Spatial acceleration that stands for gravity: the base accelerates upwards.
