@@ -456,7 +456,7 @@ impl LevelState {
 }
 
 /// `y = A x`. For a single row of at most 8 entries (the products of a scalar task: `J q̇`,
-/// `K e`, `D ẋ`), and for up to 8 rows, the sums are formed here, in the order the
+/// `K e`, `D ẋ`), and for 2–6 rows, the sums are formed here, in the order the
 /// product kernel uses for them (sequential, from 0), without the kernel call's set-up.
 #[inline(always)]
 fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
@@ -469,16 +469,18 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
         return Ok(());
     }
     let m = a.nrows();
-    if (1..=8).contains(&m) && x.len() == a.ncols() && y.len() == m {
+    if (2..=6).contains(&m) && x.len() == a.ncols() && y.len() == m {
         // A few rows (a planar or spatial position, its stiffness and damping): the
-        // product kernel's column sweep, its sums from 0 in the same order.
-        let mut acc = [0.0; 8];
-        for (col, &xl) in a.as_slice().chunks_exact(m).zip(x) {
-            for (at, &ct) in acc.iter_mut().zip(col) {
-                *at += ct * xl;
-            }
+        // product kernel's column sweep at a compile-time height, its sums from 0 in the
+        // same order.
+        let a = a.as_slice();
+        match m {
+            2 => mat_vec_rows::<2>(a, x, y),
+            3 => mat_vec_rows::<3>(a, x, y),
+            4 => mat_vec_rows::<4>(a, x, y),
+            5 => mat_vec_rows::<5>(a, x, y),
+            _ => mat_vec_rows::<6>(a, x, y),
         }
-        y.copy_from_slice(&acc[..m]);
         return Ok(());
     }
     strided::gemm(
@@ -491,6 +493,18 @@ fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
         MatMut::from(y),
     )
     .map_err(Into::into)
+}
+
+/// `y = A x` for `R` rows (see [`mat_vec`]).
+#[inline(always)]
+fn mat_vec_rows<const R: usize>(a: &[f64], x: &[f64], y: &mut [f64]) {
+    let mut acc = [0.0; R];
+    for (col, &xl) in a.chunks_exact(R).zip(x) {
+        for (at, &ct) in acc.iter_mut().zip(col) {
+            *at += ct * xl;
+        }
+    }
+    y.copy_from_slice(&acc);
 }
 
 /// `y ← x` on the contiguous storage (nalgebra's generic vector copy costs several times
