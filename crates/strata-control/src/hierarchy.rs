@@ -728,6 +728,20 @@ fn block_diagonal_dots_loops(
 fn transpose_into(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
     let (m, n) = src.shape();
     let (s, d) = (src.as_slice(), dst.as_mut_slice());
+    if m == 1 {
+        // A single row is laid out as its own transpose.
+        d[..n].copy_from_slice(s);
+        return;
+    }
+    if m == 2 {
+        // (A planar position: the two rows out of the interleaved columns.)
+        let (d0, d1) = d[..2 * n].split_at_mut(n);
+        for ((c, a), b) in s.chunks_exact(2).zip(d0).zip(d1) {
+            *a = c[0];
+            *b = c[1];
+        }
+        return;
+    }
     for c in 0..n {
         for r in 0..m {
             d[c + r * n] = s[r + c * m];
