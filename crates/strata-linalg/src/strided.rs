@@ -538,6 +538,7 @@ fn gemm_square<const N: usize>(
     }
 }
 
+/// [`gemm_square`]'s columns, with `a`'s stride as chosen there.
 #[inline(always)]
 fn gemm_square_columns<const N: usize>(
     alpha: f64,
