@@ -353,7 +353,7 @@ impl LevelState {
         self.error = match b.potential {
             PotentialKind::Unilateral { bound, below, .. } => {
                 let e = x - bound;
-                if (below && e < 0.0) || (!below && e > 0.0) {
+                if violates(e, below) {
                     e * e
                 } else {
                     0.0
@@ -371,7 +371,7 @@ impl LevelState {
         let mut v = 0.5 * (0.0 + diff * grad);
         if let PotentialKind::Unilateral { k, bound, below } = b.potential {
             let e = c0 - bound;
-            let active = (below && e < 0.0) || (!below && e > 0.0);
+            let active = violates(e, below);
             grad = if active { k * e } else { 0.0 };
             v += if active { 0.5 * k * e * e } else { 0.0 };
         }
@@ -395,6 +395,15 @@ impl LevelState {
         let t = dk - grad;
         self.tmp_m[0] = t;
         let c = 0.0 + w_hat * t;
+        self.limit_clutch(clutch, h, base, c);
+        Ok(Some((base, c)))
+    }
+
+    /// The local tank's clutch `β` for tank-flow coefficients `flow(β) = base + β c`:
+    /// the latched (or current) clutch value, lowered so that one period cannot empty
+    /// the tank.
+    #[inline(always)]
+    fn limit_clutch(&mut self, clutch: Clutch, h: f64, base: f64, c: f64) {
         if let Some(p) = self.tank_params {
             let mut beta = self
                 .latched_beta
@@ -404,7 +413,19 @@ impl LevelState {
             }
             self.beta = beta;
         }
-        Ok(Some((base, c)))
+    }
+
+    /// The local tank's overflow valve `α` and rate `(1 − α) flow` for this step's flow.
+    #[inline(always)]
+    fn open_valve(&mut self) {
+        if let Some(p) = self.tank_params {
+            self.alpha = if self.tank >= p.max && self.flow > 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+            self.tank_rate = (1.0 - self.alpha) * self.flow;
+        }
     }
 
     /// Pass 2 of the control law for a scalar level (as [`Self::scalar_pass_one`]): `x̂̇`,
@@ -428,14 +449,7 @@ impl LevelState {
             return None;
         }
         self.flow = (0.0 + xhd * dx) + self.beta * (0.0 + self.w_hat[0] * f);
-        if let Some(p) = self.tank_params {
-            self.alpha = if self.tank >= p.max && self.flow > 0.0 {
-                1.0
-            } else {
-                0.0
-            };
-            self.tank_rate = (1.0 - self.alpha) * self.flow;
-        }
+        self.open_valve();
         Some(self.flow)
     }
 
@@ -455,26 +469,25 @@ impl LevelState {
     }
 }
 
-/// `y = A x`. For a single row of at most 8 entries (the products of a scalar task: `J q̇`,
-/// `K e`, `D ẋ`), and for 2–6 rows, the sums are formed here, in the order the
-/// product kernel uses for them (sequential, from 0), without the kernel call's set-up.
+/// Whether a unilateral coordinate's offset `e = x − bound` violates the bound.
+#[inline(always)]
+fn violates(e: f64, below: bool) -> bool {
+    (below && e < 0.0) || (!below && e > 0.0)
+}
+
+/// `y = A x`. For 1–6 rows (the products of a task: `J q̇`, `K e`, `D ẋ`) the sums are
+/// formed here, in the order the product kernel uses for them (sequential, from 0),
+/// without the kernel call's set-up.
 #[inline(always)]
 fn mat_vec(a: &DMatrix<f64>, x: &[f64], y: &mut [f64]) -> Result<()> {
-    if a.nrows() == 1 && a.ncols() <= 8 && x.len() == a.ncols() && y.len() == 1 {
-        let mut acc = 0.0;
-        for (ai, xi) in a.as_slice().iter().zip(x) {
-            acc += ai * xi;
-        }
-        y[0] = acc;
-        return Ok(());
-    }
     let m = a.nrows();
-    if (2..=6).contains(&m) && x.len() == a.ncols() && y.len() == m {
+    if (1..=6).contains(&m) && x.len() == a.ncols() && y.len() == m {
         // A few rows (a planar or spatial position, its stiffness and damping): the
         // product kernel's column sweep at a compile-time height, its sums from 0 in the
         // same order.
         let a = a.as_slice();
         match m {
+            1 => mat_vec_rows::<1>(a, x, y),
             2 => mat_vec_rows::<2>(a, x, y),
             3 => mat_vec_rows::<3>(a, x, y),
             4 => mat_vec_rows::<4>(a, x, y),
@@ -1241,7 +1254,7 @@ impl Controller {
                     }
                     (_, PotentialKind::Unilateral { bound, below, .. }) => {
                         let e = x[0] - bound;
-                        if (below && e < 0.0) || (!below && e > 0.0) {
+                        if violates(e, below) {
                             e * e
                         } else {
                             0.0
@@ -1275,7 +1288,7 @@ impl Controller {
                     }
                     PotentialKind::Unilateral { k, bound, below } => {
                         let e = coords[b.coord] - bound;
-                        let active = (below && e < 0.0) || (!below && e > 0.0);
+                        let active = violates(e, below);
                         lvl.grad[b.vel] = if active { k * e } else { 0.0 };
                         v += if active { 0.5 * k * e * e } else { 0.0 };
                     }
@@ -1312,15 +1325,7 @@ impl Controller {
                 let c = lvl.w_hat.dot(&lvl.tmp_m);
                 base_sum += base;
                 c_sum += c;
-                if let Some(p) = lvl.tank_params {
-                    let mut beta = lvl
-                        .latched_beta
-                        .unwrap_or_else(|| clutch_value(self.clutch, lvl.tank, &p));
-                    if c < 0.0 {
-                        beta = beta.min(((lvl.tank + h * base) / (h * -c)).max(0.0));
-                    }
-                    lvl.beta = beta;
-                }
+                lvl.limit_clutch(self.clutch, h, base, c);
             } else {
                 lvl.deviation = 0.0;
                 copy(&mut lvl.w_hat, &lvl.w);
@@ -1394,14 +1399,7 @@ impl Controller {
             if lvl.tanked {
                 lvl.flow = lvl.x_hat_dot.dot(&lvl.tmp_m) + lvl.beta * lvl.w_hat.dot(&lvl.force);
                 flow_sum += lvl.flow;
-                if let Some(p) = lvl.tank_params {
-                    lvl.alpha = if lvl.tank >= p.max && lvl.flow > 0.0 {
-                        1.0
-                    } else {
-                        0.0
-                    };
-                    lvl.tank_rate = (1.0 - lvl.alpha) * lvl.flow;
-                }
+                lvl.open_valve();
             } else {
                 lvl.flow = 0.0;
                 lvl.alpha = 0.0;
