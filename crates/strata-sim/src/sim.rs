@@ -123,16 +123,22 @@ fn settling(
             )
         })
         .collect();
-    let err = |r: usize| -> Vec<f64> { cols.iter().map(|(x, xd)| x[r] - xd[r]).collect() };
-    let e0 = err(0);
+    // (One error buffer for all rows: this runs over every logged step.)
+    let err = |r: usize, e: &mut Vec<f64>| {
+        e.clear();
+        e.extend(cols.iter().map(|(x, xd)| x[r] - xd[r]));
+    };
+    let mut e0 = Vec::with_capacity(m);
+    err(0, &mut e0);
     let n0 = e0.iter().map(|v| v * v).sum::<f64>().sqrt();
     if n0 < 1e-12 {
         return (None, None);
     }
     let mut settle = 0.0;
     let mut over: f64 = 0.0;
+    let mut e = Vec::with_capacity(m);
     for (r, &tr) in t.iter().enumerate() {
-        let e = err(r);
+        err(r, &mut e);
         let norm = e.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm > 0.02 * n0 {
             settle = tr;
