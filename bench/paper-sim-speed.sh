@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Speed of one 10 s paper-sim run (1 kHz, continuous mode, RK4) against a yardstick timed
+# Speed of one 10 s paper-sim run at 1 kHz (criterion) against a yardstick timed
 # beside it on the same machine: Pinocchio's planar-6 bundle {FK, J, J̇, M, C, g}
 # (bench/pinocchio-cpp). These shared VMs change speed by 1.5-2x from minute to minute
 # (another tenant on the same core), so a run time alone says little; its ratio to the
@@ -13,6 +13,8 @@
 # Per round it prints the criterion estimate (ms), the bundle before/after (µs), the run in
 # bundles, and the run scaled to a machine whose bundle takes 3.0 µs (the Pinocchio figure
 # the dynamics issue quotes for its reference machine) and 4.9 µs (this VM type uncontended).
+# The first call builds the Pinocchio harness (a venv with the `pin` wheel from PyPI, a few
+# minutes); see bench/pinocchio-cpp/README.md.
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
