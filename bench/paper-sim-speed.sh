@@ -39,6 +39,8 @@ for r in $(seq 1 "$ROUNDS"); do
   pre="$(bundle)"
   est="$("$BENCH" --bench "$NAME" 2>&1 | awk '/time:/ { gsub(/\[/, ""); print $4 " " $5 }')"
   post="$(bundle)"
+  [ -n "$est" ] || { echo "no criterion estimate for $NAME" >&2; exit 1; }
+  [ -n "$pre" ] && [ -n "$post" ] || { echo "the Pinocchio bundle timing failed (bench/pinocchio-cpp/run.sh)" >&2; exit 1; }
   python3 - "$r" $est "$pre" "$post" <<'EOF'
 import sys
 r, est, unit, pre, post = sys.argv[1], float(sys.argv[2]), sys.argv[3], float(sys.argv[4]), float(sys.argv[5])
