@@ -54,6 +54,10 @@ pub enum DynamicsError {
         /// Pivot where the factorisation failed.
         pivot: usize,
     },
+    /// A linear-algebra kernel refused its input for another reason than a failing
+    /// pivot.
+    #[error("linear algebra: {0}")]
+    Linalg(#[from] strata_linalg::LinalgError),
 }
 
 /// Result alias of this crate.

@@ -35,6 +35,7 @@
 
 pub mod algorithms;
 pub mod builtin;
+mod construct;
 pub mod data;
 pub mod description;
 pub mod error;
@@ -56,33 +57,3 @@ pub use description::{
 pub use error::{DynamicsError, Result};
 pub use model::{Body, DofKind, Frame, FrameKind, Model};
 pub use spatial::{SpatialInertia, Transform};
-
-impl Model {
-    /// Loads a URDF file (fixed base; no joints locked).
-    ///
-    /// Every problem of the file, including those of its tree (loops, several roots,
-    /// unknown links, unlocked mimic joints, joints that move only massless links), is a
-    /// [`DynamicsError::Urdf`] naming the file and the element.
-    pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Model> {
-        Self::from_urdf_file_with_locks(path, &[])
-    }
-
-    /// Loads a URDF file with the named joints locked at the given positions (an unknown
-    /// joint name is a [`DynamicsError::UnknownName`]).
-    pub fn from_urdf_file_with_locks(
-        path: impl AsRef<std::path::Path>,
-        locks: &[(String, f64)],
-    ) -> Result<Model> {
-        let path = path.as_ref();
-        Model::from_description_with_locks(&urdf::description_from_urdf_file(path)?, locks).map_err(
-            |e| match e {
-                DynamicsError::InvalidModel { element, reason } => DynamicsError::Urdf {
-                    file: path.display().to_string(),
-                    element,
-                    reason,
-                },
-                other => other,
-            },
-        )
-    }
-}

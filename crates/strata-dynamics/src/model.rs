@@ -1,7 +1,9 @@
 //! The immutable robot model: bodies with one degree of freedom each, in depth-first
 //! order, fixed joints merged, plus named frames (every link and every joint).
 
-use crate::description::{JointKind, JointLimits, LinkInertial, RobotDescription};
+use crate::description::{
+    JointDescription, JointKind, JointLimits, LinkInertial, RobotDescription,
+};
 use crate::error::{DynamicsError, Result};
 use crate::spatial::{skew, SpatialInertia, Transform};
 use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
@@ -84,7 +86,8 @@ pub struct Model {
 
 const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
-fn invalid(element: impl Into<String>, reason: impl Into<String>) -> DynamicsError {
+/// A [`DynamicsError::InvalidModel`] for `element`.
+pub(crate) fn invalid(element: impl Into<String>, reason: impl Into<String>) -> DynamicsError {
     DynamicsError::InvalidModel {
         element: element.into(),
         reason: reason.into(),
@@ -145,20 +148,18 @@ pub(crate) fn check_inertial(link: &str, inertial: &LinkInertial) -> Result<()> 
     Ok(())
 }
 
-impl Model {
-    /// Compiles a description into a model (no joints locked).
-    pub fn from_description(desc: &RobotDescription) -> Result<Model> {
-        Self::from_description_with_locks(desc, &[])
-    }
+/// Names and topology of a description: link and joint indices by name, the child
+/// joints of every link and the root link.
+struct Topology<'a> {
+    link_index: HashMap<&'a str, usize>,
+    joint_names: HashMap<&'a str, usize>,
+    children: Vec<Vec<usize>>,
+    root: usize,
+}
 
-    /// Compiles a description into a model with the named joints locked at the given
-    /// positions (a reduced model, like Pinocchio's `buildReducedModel`): a locked joint
-    /// becomes a fixed joint whose placement includes its motion at that position.
-    pub fn from_description_with_locks(
-        desc: &RobotDescription,
-        locks: &[(String, f64)],
-    ) -> Result<Model> {
-        // --- names and topology -------------------------------------------------------
+impl<'a> Topology<'a> {
+    /// Checks names, inertials, joint origins and axes, and that the links form one tree.
+    fn new(desc: &'a RobotDescription) -> Result<Self> {
         let mut link_index: HashMap<&str, usize> = HashMap::new();
         for (i, l) in desc.links.iter().enumerate() {
             if link_index.insert(l.name.as_str(), i).is_some() {
@@ -225,214 +226,261 @@ impl Model {
                 ));
             }
         };
-        let mut lock_map: HashMap<&str, f64> = HashMap::new();
-        for (name, value) in locks {
-            let j = *joint_names
-                .get(name.as_str())
-                .ok_or_else(|| DynamicsError::UnknownName {
-                    kind: "joint",
-                    name: name.clone(),
-                })?;
-            if matches!(desc.joints[j].kind, JointKind::Fixed) {
-                return Err(invalid(
-                    format!("joint '{name}'"),
-                    "cannot lock a fixed joint",
-                ));
-            }
-            if !value.is_finite() {
-                return Err(invalid(format!("joint '{name}'"), "non-finite lock value"));
-            }
-            lock_map.insert(name.as_str(), *value);
-        }
+        Ok(Topology {
+            link_index,
+            joint_names,
+            children,
+            root,
+        })
+    }
+}
 
-        // --- depth-first traversal ---------------------------------------------------
-        let mut bodies: Vec<Body> = Vec::new();
-        let mut frames: Vec<Frame> = vec![Frame {
-            name: desc.links[root].name.clone(),
-            body: None,
-            placement: Transform::identity(),
-            kind: FrameKind::Link,
-        }];
-        // (link, body it belongs to, placement of the link in that body)
-        let mut link_attach: Vec<Option<(Option<usize>, Transform)>> = vec![None; desc.links.len()];
-        link_attach[root] = Some((None, Transform::identity()));
-        let mut stack: Vec<usize> = children[root].iter().rev().copied().collect();
-        let mut visited = 1usize;
-        while let Some(j) = stack.pop() {
-            let jd = &desc.joints[j];
-            let p = link_index[jd.parent.as_str()];
-            let c = link_index[jd.child.as_str()];
-            let (pbody, pplace) = link_attach[p].expect("parent visited before child");
-            let joint_frame = pplace.compose(&jd.origin);
-            if let (Some(target), false, false) = (
-                &jd.mimic,
-                matches!(jd.kind, JointKind::Fixed),
-                lock_map.contains_key(jd.name.as_str()),
-            ) {
-                return Err(invalid(
-                    format!("joint '{}'", jd.name),
-                    format!("mimics joint '{target}': mimic joints are not supported yet; lock it (e.g. --lock {}=0)", jd.name),
-                ));
-            }
-            let moving = match (jd.kind, lock_map.get(jd.name.as_str())) {
-                (JointKind::Fixed, _) => None,
-                (kind, Some(&value)) => {
-                    let motion = match kind {
-                        JointKind::Revolute { axis } | JointKind::Continuous { axis } => {
-                            Transform::from_axis_angle(&Unit::new_normalize(axis), value)
-                        }
-                        JointKind::Prismatic { axis } => {
-                            Transform::from_translation(axis.normalize() * value)
-                        }
-                        JointKind::Fixed => unreachable!(),
-                    };
-                    link_attach[c] = Some((pbody, joint_frame.compose(&motion)));
-                    None
-                }
-                (kind, None) => Some(kind),
-            };
-            match moving {
-                Some(kind) => {
-                    let (axis, dof, continuous) = match kind {
-                        JointKind::Revolute { axis } => (axis, DofKind::Revolute, false),
-                        JointKind::Continuous { axis } => (axis, DofKind::Revolute, true),
-                        JointKind::Prismatic { axis } => (axis, DofKind::Prismatic, false),
-                        JointKind::Fixed => unreachable!(),
-                    };
-                    let limits = if continuous {
-                        JointLimits {
-                            lower: f64::NEG_INFINITY,
-                            upper: f64::INFINITY,
-                            ..jd.limits
-                        }
-                    } else {
-                        jd.limits
-                    };
-                    bodies.push(Body {
-                        joint_name: jd.name.clone(),
-                        link_name: jd.child.clone(),
-                        parent: pbody,
-                        placement: joint_frame,
-                        axis: Unit::new_normalize(axis),
-                        kind: dof,
-                        continuous,
-                        inertia: SpatialInertia::zero(),
-                        limits,
-                    });
-                    let b = bodies.len() - 1;
-                    link_attach[c] = Some((Some(b), Transform::identity()));
-                    frames.push(Frame {
-                        name: jd.name.clone(),
-                        body: Some(b),
-                        placement: Transform::identity(),
-                        kind: FrameKind::Joint,
-                    });
-                }
-                None => {
-                    if link_attach[c].is_none() {
-                        link_attach[c] = Some((pbody, joint_frame));
-                    }
-                    frames.push(Frame {
-                        name: jd.name.clone(),
-                        body: pbody,
-                        placement: joint_frame,
-                        kind: FrameKind::Joint,
-                    });
-                }
-            }
-            let (cbody, cplace) = link_attach[c].expect("just attached");
-            frames.push(Frame {
-                name: jd.child.clone(),
-                body: cbody,
-                placement: cplace,
-                kind: FrameKind::Link,
-            });
-            if let (Some(b), Some(inertial)) = (cbody, &desc.links[c].inertial) {
-                let local = SpatialInertia::from_com(inertial.mass, inertial.com, inertial.inertia);
-                bodies[b].inertia.add_assign(&local.transformed(&cplace));
-            }
-            visited += 1;
-            stack.extend(children[c].iter().rev().copied());
-        }
-        if visited != desc.links.len() {
-            return Err(invalid("robot", "some links are not connected to the root"));
-        }
-        if bodies.is_empty() {
+/// The lock values by joint name, checked against the description.
+fn lock_values<'a>(
+    desc: &RobotDescription,
+    joint_names: &HashMap<&str, usize>,
+    locks: &'a [(String, f64)],
+) -> Result<HashMap<&'a str, f64>> {
+    let mut lock_map: HashMap<&str, f64> = HashMap::new();
+    for (name, value) in locks {
+        let j = *joint_names
+            .get(name.as_str())
+            .ok_or_else(|| DynamicsError::UnknownName {
+                kind: "joint",
+                name: name.clone(),
+            })?;
+        if matches!(desc.joints[j].kind, JointKind::Fixed) {
             return Err(invalid(
-                "robot",
-                "no moving joints (every joint is fixed or locked)",
+                format!("joint '{name}'"),
+                "cannot lock a fixed joint",
             ));
         }
-
-        // --- subtrees and degenerate bodies ----------------------------------------
-        let n = bodies.len();
-        let mut subtree_end: Vec<usize> = (1..=n).collect();
-        for i in (0..n).rev() {
-            if let Some(p) = bodies[i].parent {
-                subtree_end[p] = subtree_end[p].max(subtree_end[i]);
-            }
+        if !value.is_finite() {
+            return Err(invalid(format!("joint '{name}'"), "non-finite lock value"));
         }
-        for i in 0..n {
-            let massless = bodies[i..subtree_end[i]]
-                .iter()
-                .all(|b| b.inertia.mass == 0.0 && b.inertia.rotational.norm() == 0.0);
-            if massless {
-                return Err(invalid(
-                    format!("joint '{}'", bodies[i].joint_name),
-                    "moves only massless links, so the mass matrix would be singular",
-                ));
-            }
-        }
-        let rodrigues = bodies
-            .iter()
-            .map(|b| {
-                let pa = b.placement.rotation * skew(b.axis.as_ref());
-                [pa, pa * skew(b.axis.as_ref())]
-            })
-            .collect();
-        let mut support = Vec::new();
-        let mut support_start = vec![0];
-        for i in 0..n {
-            let mut j = Some(i);
-            while let Some(b) = j {
-                support.push(b);
-                j = bodies[b].parent;
-            }
-            support_start.push(support.len());
-        }
-        let model = Model {
-            name: desc.name.clone(),
-            bodies,
-            frames,
-            subtree_end,
-            gravity: Vector3::from(DEFAULT_GRAVITY),
-            rodrigues,
-            support,
-            support_start,
-        };
-        model.check_inertia_at_zero()?;
-        Ok(model)
+        lock_map.insert(name.as_str(), *value);
     }
 
-    /// Rejects joints whose subtree has no inertia about the joint axis at q = 0
-    /// (e.g. all mass on the axis line): the mass matrix would be singular there.
-    fn check_inertia_at_zero(&self) -> Result<()> {
-        let mut data = crate::Data::new(self);
-        let q = nalgebra::DVector::zeros(self.nv());
-        crate::algorithms::update_kinematics(self, &mut data, &q, &q)?;
-        crate::algorithms::crba(self, &mut data);
-        let scale = (0..self.nv())
-            .map(|i| data.mass_matrix[(i, i)])
-            .fold(0.0, f64::max);
-        for i in 0..self.nv() {
-            if data.mass_matrix[(i, i)] <= 1e-14 * scale.max(1e-300) {
-                return Err(invalid(
-                    format!("joint '{}'", self.bodies[i].joint_name),
-                    "moves no inertia about its axis at q = 0 (mass matrix singular)",
-                ));
-            }
+    Ok(lock_map)
+}
+
+/// Bodies and frames in depth-first order from the root: every moving joint a body,
+/// fixed and locked joints merged into their parent body.
+fn traverse(
+    desc: &RobotDescription,
+    topo: &Topology<'_>,
+    lock_map: &HashMap<&str, f64>,
+) -> Result<(Vec<Body>, Vec<Frame>)> {
+    let Topology {
+        link_index,
+        children,
+        root,
+        ..
+    } = topo;
+    let root = *root;
+    let mut bodies: Vec<Body> = Vec::new();
+    let mut frames: Vec<Frame> = vec![Frame {
+        name: desc.links[root].name.clone(),
+        body: None,
+        placement: Transform::identity(),
+        kind: FrameKind::Link,
+    }];
+    // (link, body it belongs to, placement of the link in that body)
+    let mut link_attach: Vec<Option<(Option<usize>, Transform)>> = vec![None; desc.links.len()];
+    link_attach[root] = Some((None, Transform::identity()));
+    let mut stack: Vec<usize> = children[root].iter().rev().copied().collect();
+    let mut visited = 1usize;
+    while let Some(j) = stack.pop() {
+        let jd = &desc.joints[j];
+        let p = link_index[jd.parent.as_str()];
+        let c = link_index[jd.child.as_str()];
+        let (pbody, pplace) = link_attach[p].expect("parent visited before child");
+        let joint_frame = pplace.compose(&jd.origin);
+        if let (Some(target), false, false) = (
+            &jd.mimic,
+            matches!(jd.kind, JointKind::Fixed),
+            lock_map.contains_key(jd.name.as_str()),
+        ) {
+            return Err(invalid(
+                format!("joint '{}'", jd.name),
+                format!("mimics joint '{target}': mimic joints are not supported yet; lock it (e.g. --lock {}=0)", jd.name),
+            ));
         }
-        Ok(())
+        let lock = lock_map.get(jd.name.as_str()).copied();
+        link_attach[c] = Some(attach_joint(
+            jd,
+            pbody,
+            joint_frame,
+            lock,
+            &mut bodies,
+            &mut frames,
+        ));
+        let (cbody, cplace) = link_attach[c].expect("just attached");
+        frames.push(Frame {
+            name: jd.child.clone(),
+            body: cbody,
+            placement: cplace,
+            kind: FrameKind::Link,
+        });
+        if let (Some(b), Some(inertial)) = (cbody, &desc.links[c].inertial) {
+            let local = SpatialInertia::from_com(inertial.mass, inertial.com, inertial.inertia);
+            bodies[b].inertia.add_assign(&local.transformed(&cplace));
+        }
+        visited += 1;
+        stack.extend(children[c].iter().rev().copied());
+    }
+    if visited != desc.links.len() {
+        return Err(invalid("robot", "some links are not connected to the root"));
+    }
+    if bodies.is_empty() {
+        return Err(invalid(
+            "robot",
+            "no moving joints (every joint is fixed or locked)",
+        ));
+    }
+
+    Ok((bodies, frames))
+}
+
+/// Adds joint `jd` (attached to body `pbody` at `joint_frame`; locked at `lock` if
+/// given) to the bodies and frames, and returns where its child link attaches: the body
+/// it belongs to and its placement in that body.
+fn attach_joint(
+    jd: &JointDescription,
+    pbody: Option<usize>,
+    joint_frame: Transform,
+    lock: Option<f64>,
+    bodies: &mut Vec<Body>,
+    frames: &mut Vec<Frame>,
+) -> (Option<usize>, Transform) {
+    let mut attached = None;
+    let moving = match (jd.kind, lock) {
+        (JointKind::Fixed, _) => None,
+        (kind, Some(value)) => {
+            let motion = match kind {
+                JointKind::Revolute { axis } | JointKind::Continuous { axis } => {
+                    Transform::from_axis_angle(&Unit::new_normalize(axis), value)
+                }
+                JointKind::Prismatic { axis } => {
+                    Transform::from_translation(axis.normalize() * value)
+                }
+                JointKind::Fixed => unreachable!(),
+            };
+            attached = Some((pbody, joint_frame.compose(&motion)));
+            None
+        }
+        (kind, None) => Some(kind),
+    };
+    match moving {
+        Some(kind) => {
+            let (axis, dof, continuous) = match kind {
+                JointKind::Revolute { axis } => (axis, DofKind::Revolute, false),
+                JointKind::Continuous { axis } => (axis, DofKind::Revolute, true),
+                JointKind::Prismatic { axis } => (axis, DofKind::Prismatic, false),
+                JointKind::Fixed => unreachable!(),
+            };
+            let limits = if continuous {
+                JointLimits {
+                    lower: f64::NEG_INFINITY,
+                    upper: f64::INFINITY,
+                    ..jd.limits
+                }
+            } else {
+                jd.limits
+            };
+            bodies.push(Body {
+                joint_name: jd.name.clone(),
+                link_name: jd.child.clone(),
+                parent: pbody,
+                placement: joint_frame,
+                axis: Unit::new_normalize(axis),
+                kind: dof,
+                continuous,
+                inertia: SpatialInertia::zero(),
+                limits,
+            });
+            let b = bodies.len() - 1;
+            attached = Some((Some(b), Transform::identity()));
+            frames.push(Frame {
+                name: jd.name.clone(),
+                body: Some(b),
+                placement: Transform::identity(),
+                kind: FrameKind::Joint,
+            });
+        }
+        None => {
+            attached.get_or_insert((pbody, joint_frame));
+            frames.push(Frame {
+                name: jd.name.clone(),
+                body: pbody,
+                placement: joint_frame,
+                kind: FrameKind::Joint,
+            });
+        }
+    }
+    attached.expect("every joint attaches its child")
+}
+
+/// Subtree ranges, the rejection of joints that move only massless links, and the
+/// precomputed tables: the finished model.
+fn finish(desc: &RobotDescription, bodies: Vec<Body>, frames: Vec<Frame>) -> Result<Model> {
+    let n = bodies.len();
+    let mut subtree_end: Vec<usize> = (1..=n).collect();
+    for i in (0..n).rev() {
+        if let Some(p) = bodies[i].parent {
+            subtree_end[p] = subtree_end[p].max(subtree_end[i]);
+        }
+    }
+    for i in 0..n {
+        let massless = bodies[i..subtree_end[i]]
+            .iter()
+            .all(|b| b.inertia.mass == 0.0 && b.inertia.rotational.norm() == 0.0);
+        if massless {
+            return Err(invalid(
+                format!("joint '{}'", bodies[i].joint_name),
+                "moves only massless links, so the mass matrix would be singular",
+            ));
+        }
+    }
+    let rodrigues = bodies
+        .iter()
+        .map(|b| {
+            let pa = b.placement.rotation * skew(b.axis.as_ref());
+            [pa, pa * skew(b.axis.as_ref())]
+        })
+        .collect();
+    let mut support = Vec::new();
+    let mut support_start = vec![0];
+    for i in 0..n {
+        let mut j = Some(i);
+        while let Some(b) = j {
+            support.push(b);
+            j = bodies[b].parent;
+        }
+        support_start.push(support.len());
+    }
+    let model = Model {
+        name: desc.name.clone(),
+        bodies,
+        frames,
+        subtree_end,
+        gravity: Vector3::from(DEFAULT_GRAVITY),
+        rodrigues,
+        support,
+        support_start,
+    };
+    Ok(model)
+}
+
+impl Model {
+    /// Compiles a description into a model with the named joints locked at the given
+    /// positions. Checks everything that needs no dynamics algorithm; the public
+    /// constructors ([`Model::from_description_with_locks`]) add the checks that do.
+    pub(crate) fn assemble(desc: &RobotDescription, locks: &[(String, f64)]) -> Result<Model> {
+        let topo = Topology::new(desc)?;
+        let lock_map = lock_values(desc, &topo.joint_names, locks)?;
+        let (bodies, frames) = traverse(desc, &topo, &lock_map)?;
+        finish(desc, bodies, frames)
     }
 
     /// Robot name.

@@ -1,6 +1,7 @@
 //! The built-in planar robot of the paper (`builtin::paper_planar6`) against the
-//! conventions of `shared/scenarios/paper-sim.md`, computed independently here by
-//! hand-written planar kinematics, and against its URDF twin `robots/planar6`.
+//! conventions of the paper's simulation (scenario `paper-sim`, Table I of Dietrich et
+//! al.), computed independently here by hand-written planar kinematics, and against its
+//! URDF twin `robots/planar6`.
 
 use nalgebra::{DMatrix, DVector, Matrix6xX, Vector2, Vector3};
 use proptest::prelude::*;

@@ -354,26 +354,3 @@ where
     });
     finish(out, r)
 }
-
-/// `ln det(L Lᵀ) = 2 Σ ln l_ii` from a Cholesky factor (no overflow for large dimensions).
-///
-/// Errors: `DimensionMismatch`, `NonFinite`, `NotPositiveDefinite` as
-/// [`solve_lower_in_place`].
-///
-/// ```
-/// use nalgebra::DMatrix;
-/// use strata_linalg::cholesky::{cholesky_in_place, cholesky_log_det};
-/// let mut l = DMatrix::from_row_slice(2, 2, &[4.0, 2.0, 2.0, 3.0]);
-/// cholesky_in_place(&mut l).unwrap();
-/// assert!((cholesky_log_det(&l).unwrap() - 8f64.ln()).abs() < 1e-14);
-/// ```
-pub fn cholesky_log_det<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
-    l: &Matrix<f64, R, C, S>,
-) -> Result<f64> {
-    check_factor(l)?;
-    let mut s = 0.0;
-    for i in 0..l.nrows() {
-        s += l[(i, i)].ln();
-    }
-    Ok(2.0 * s)
-}

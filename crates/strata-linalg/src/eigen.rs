@@ -300,13 +300,19 @@ pub(crate) fn two_columns(a: &mut [f64], n: usize, p: usize, q: usize) -> (&mut 
     (&mut left[p * n..p * n + n], &mut right[..n])
 }
 
-/// Apply the plane rotation `(x, y) ← (x − s (y + τ x), y + s (x − τ y))` elementwise.
+/// The Jacobi plane rotation of one pair, `(a, b) ↦ (a − s (b + τ a), b + s (a − τ b))`
+/// with `s = sin θ` and `τ = s / (1 + cos θ)`: the rotation by θ written so that it adds
+/// small corrections to `a` and `b` (fewer rounding errors than `(c a − s b, s a + c b)`).
+#[inline(always)]
+fn rotated(a: f64, b: f64, s: f64, tau: f64) -> (f64, f64) {
+    (a - s * (b + tau * a), b + s * (a - tau * b))
+}
+
+/// Applies the plane rotation [`rotated`] to the pairs of `x` and `y`.
 #[inline]
 fn rotate(x: &mut [f64], y: &mut [f64], s: f64, tau: f64) {
     for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
-        let (a, b) = (*xi, *yi);
-        *xi = a - s * (b + tau * a);
-        *yi = b + s * (a - tau * b);
+        (*xi, *yi) = rotated(*xi, *yi, s, tau);
     }
 }
 
@@ -423,13 +429,12 @@ pub(crate) fn jacobi_sweeps(
     (sweeps, off)
 }
 
-/// The plane rotation of [`rotate`] on columns `x`, `y`, also writing the results to
+/// The plane rotation [`rotated`] on columns `x`, `y`, also writing the results to
 /// `sx`, `sy` (all of one length).
 #[inline]
 fn rotate_into(x: &mut [f64], y: &mut [f64], s: f64, tau: f64, sx: &mut [f64], sy: &mut [f64]) {
     for (((xi, yi), ox), oy) in x.iter_mut().zip(y.iter_mut()).zip(sx).zip(sy) {
-        let (a, b) = (*xi, *yi);
-        let (na, nb) = (a - s * (b + tau * a), b + s * (a - tau * b));
+        let (na, nb) = rotated(*xi, *yi, s, tau);
         *xi = na;
         *yi = nb;
         *ox = na;

@@ -74,10 +74,6 @@ proptest! {
         prop_assert_eq!(inv.clone(), inv.transpose());
         let err = fro(&(&inv * &a - DMatrix::identity(n, n)));
         prop_assert!(err <= 1e-14 * n as f64 * kappa, "inverse error {err:e}, kappa {kappa:e}");
-        // Log-determinant.
-        let ld = cholesky_log_det(&l).unwrap();
-        let ref_ld: f64 = a.clone().symmetric_eigen().eigenvalues.iter().map(|x| x.ln()).sum();
-        prop_assert!((ld - ref_ld).abs() <= 1e-10 * (1.0 + ref_ld.abs()));
     }
 
     #[test]

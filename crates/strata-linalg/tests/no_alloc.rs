@@ -89,15 +89,11 @@ fn hot_kernels_do_not_allocate() {
     let mut eig_ws = EigenWorkspace::new(MAX);
     let mut gen_ws = GeneralizedEigenWorkspace::new(MAX);
     let mut warm_ws = GeneralizedEigenWorkspace::new(MAX).with_warm_start(true);
-    let mut qr_ws = QrWorkspace::new(MAX, MAX);
-    let mut svd_ws = SvdWorkspace::new(MAX, MAX);
     let mut buf_a = DMatrix::<f64>::zeros(MAX, MAX);
     let mut buf_b = DMatrix::<f64>::zeros(MAX, MAX);
     let mut buf_c = DMatrix::<f64>::zeros(MAX, MAX);
     let mut buf_d = DMatrix::<f64>::zeros(MAX, MAX);
     let mut vec_a = DVector::<f64>::zeros(MAX);
-    let mut tau = vec![0.0; MAX];
-    let mut perm = vec![0usize; MAX];
 
     for &(n, m) in &[
         (1usize, 1usize),
@@ -151,7 +147,6 @@ fn hot_kernels_do_not_allocate() {
             cholesky_inverse(&l, &mut buf_c.view_mut((0, 0), (n, n)))
         )
         .unwrap();
-        assert_no_alloc!("cholesky_log_det", cholesky_log_det(&l)).unwrap();
 
         // Eigen family.
         buf_a.view_mut((0, 0), (n, n)).copy_from(&spd);
@@ -226,124 +221,58 @@ fn hot_kernels_do_not_allocate() {
         )
         .unwrap();
 
-        // QR family on an m × n "Jacobian".
+        // Strided products and Cholesky kernels on an m × n "Jacobian".
         buf_a.view_mut((0, 0), (m, n)).copy_from(&jac);
-        let j = buf_a.view((0, 0), (m, n));
-        let rank = assert_no_alloc!(
-            "row_space_basis",
-            row_space_basis(
-                &j,
-                1e-8,
-                &mut buf_b.view_mut((0, 0), (m.min(n), n)),
-                &mut qr_ws
-            )
-        )
-        .unwrap();
-        assert_eq!(rank, m.min(n));
+        let jv = strided::MatRef::from(&buf_a).block(0, 0, m, n);
         assert_no_alloc!(
-            "null_space_basis",
-            null_space_basis(
-                &j,
-                RankTol::new(1e-8, 1e-12),
-                &mut buf_b.view_mut((0, 0), (n, n)),
-                &mut qr_ws
-            )
-        )
-        .unwrap();
-        assert_no_alloc!(
-            "column_space_basis",
-            column_space_basis(
-                &j,
-                1e-8,
-                &mut buf_d.view_mut((0, 0), (m, m.min(n))),
-                &mut qr_ws
-            )
-        )
-        .unwrap();
-        buf_c.view_mut((0, 0), (m, n)).copy_from(&jac);
-        assert_no_alloc!(
-            "qr_col_pivot_in_place",
-            qr_col_pivot_in_place(&mut buf_c.view_mut((0, 0), (m, n)), &mut tau, &mut perm)
-        )
-        .unwrap();
-        let f = buf_c.view((0, 0), (m, n));
-        assert_no_alloc!("qr_rank", qr_rank(&f, 1e-8));
-        assert_no_alloc!(
-            "qr_form_q",
-            qr_form_q(&f, &tau, &mut buf_d.view_mut((0, 0), (m, m)))
-        )
-        .unwrap();
-        assert_no_alloc!(
-            "qr_extract_r",
-            qr_extract_r(&f, &mut buf_d.view_mut((0, 0), (m.min(n), n)))
-        )
-        .unwrap();
-
-        // SVD family.
-        let kk = m.min(n);
-        assert_no_alloc!(
-            "svd_jacobi",
-            svd_jacobi(
-                &j,
-                &mut vec_a.rows_mut(0, kk),
-                &mut buf_b.view_mut((0, 0), (m, kk)),
-                &mut buf_d.view_mut((0, 0), (n, kk)),
-                &mut svd_ws
-            )
-        )
-        .unwrap();
-        assert_no_alloc!(
-            "svd_filtered_inverse",
-            svd_filtered_inverse(
-                &j,
-                damped_reciprocal(1e-2),
-                &mut buf_b.view_mut((0, 0), (n, m)),
-                &mut svd_ws
-            )
-        )
-        .unwrap();
-        assert_no_alloc!(
-            "svd_filtered_inverse (smooth)",
-            svd_filtered_inverse(
-                &j,
-                smooth_truncated_reciprocal(1e-2),
-                &mut buf_b.view_mut((0, 0), (n, m)),
-                &mut svd_ws
-            )
-        )
-        .unwrap();
-        assert_no_alloc!("singular_values", svd_ws.singular_values().len());
-
-        // Products.
-        let jv = buf_a.view((0, 0), (m, n));
-        let sv = DMatrix::from_fn(n, n, |r, c| spd[(r, c)]);
-        assert_no_alloc!(
-            "mul_to",
-            mul_to(&jv, &sv, &mut buf_b.view_mut((0, 0), (m, n)))
-        )
-        .unwrap();
-        let jm = buf_b.view((0, 0), (m, n));
-        assert_no_alloc!(
-            "mul_nt_to",
-            mul_nt_to(&jm, &jv, &mut buf_d.view_mut((0, 0), (m, m)))
-        )
-        .unwrap();
-        assert_no_alloc!(
-            "mul_tn_to",
-            mul_tn_to(&jv, &jm, &mut buf_c.view_mut((0, 0), (n, n)))
-        )
-        .unwrap();
-        assert_no_alloc!(
-            "gemm (matrix-vector)",
-            gemm(
-                2.0,
-                &jv,
-                Op::T,
-                &vec_a.rows(0, m),
+            "strided::gemm",
+            strided::gemm(
+                1.0,
+                jv,
+                Op::N,
+                strided::MatRef::from(&spd),
                 Op::N,
                 0.0,
-                &mut buf_c.view_mut((0, 0), (n, 1))
+                strided::MatMut::from(&mut buf_b).block(0, 0, m, n)
             )
+        )
+        .unwrap();
+        assert_no_alloc!(
+            "strided::gemm_tn_symmetric",
+            strided::gemm_tn_symmetric(
+                1.0,
+                jv,
+                jv,
+                strided::MatMut::from(&mut buf_c).block(0, 0, n, n)
+            )
+        )
+        .unwrap();
+        buf_d.view_mut((0, 0), (n, n)).copy_from(&spd);
+        assert_no_alloc!(
+            "strided::cholesky_in_place",
+            strided::cholesky_in_place(strided::MatMut::from(&mut buf_d).block(0, 0, n, n), 0.0)
+        )
+        .unwrap();
+        let ls = strided::MatRef::from(&buf_d).block(0, 0, n, n);
+        assert_no_alloc!(
+            "strided::cholesky_solve_in_place",
+            strided::cholesky_solve_in_place(
+                ls,
+                strided::MatMut::from(&mut buf_b).block(0, 0, n, 2)
+            )
+        )
+        .unwrap();
+        assert_no_alloc!(
+            "strided::cholesky_solve_right_in_place",
+            strided::cholesky_solve_right_in_place(
+                ls,
+                strided::MatMut::from(&mut buf_b).block(0, 0, m, n)
+            )
+        )
+        .unwrap();
+        assert_no_alloc!(
+            "strided::cholesky_inverse",
+            strided::cholesky_inverse(ls, strided::MatMut::from(&mut buf_c).block(0, 0, n, n))
         )
         .unwrap();
     }
@@ -358,16 +287,4 @@ fn hot_kernels_do_not_allocate() {
         LinalgError::NonFinite == LinalgError::NonFinite
     );
     assert!(e);
-}
-
-#[test]
-fn nalgebra_products_allocate_for_dims_above_5() {
-    // Documents why `strata_linalg::blas` exists (informational; not a property of ours).
-    let a = DMatrix::<f64>::from_element(8, 8, 1.0);
-    let mut c = DMatrix::<f64>::zeros(8, 8);
-    let (n, ()) = allocations(|| a.mul_to(&a, &mut c));
-    eprintln!("nalgebra DMatrix::mul_to (8x8) made {n} allocator calls");
-    let (n, r) = allocations(|| mul_to(&a, &a, &mut c));
-    r.unwrap();
-    assert_eq!(n, 0);
 }

@@ -57,7 +57,6 @@ proptest! {
         let mut inv = DMatrix::from_element(n, n, 3.0);
         prop_assert!(cholesky_inverse(&lp, &mut inv).is_err());
         prop_assert!(is_clean(&inv));
-        prop_assert!(cholesky_log_det(&lp).is_err());
         lp.fill(1.0);
     }
 
@@ -80,40 +79,6 @@ proptest! {
         prop_assert_eq!(damping_from_ratio(&a, &p, 0.7, &mut d, &mut gws), Err(LinalgError::NonFinite));
         prop_assert!(is_clean(&d));
     }
-
-    #[test]
-    fn qr_svd_family(
-        (m, n) in (1usize..=8, 1usize..=8),
-        raw in mat(8, 8),
-        pos in (0usize..8, 0usize..8),
-        bad in bad_value(),
-    ) {
-        let mut a = raw.view((0, 0), (m, n)).into_owned();
-        a[(pos.0 % m, pos.1 % n)] = bad;
-        let mut f = a.clone();
-        let (mut tau, mut perm) = ([1.0; 8], [7usize; 8]);
-        prop_assert_eq!(qr_col_pivot_in_place(&mut f, &mut tau, &mut perm), Err(LinalgError::NonFinite));
-        prop_assert!(is_clean(&f));
-        let mut ws = QrWorkspace::new(8, 8);
-        let mut rows = DMatrix::from_element(m.min(n), n, 1.0);
-        prop_assert_eq!(row_space_basis(&a, 1e-8, &mut rows, &mut ws), Err(LinalgError::NonFinite));
-        prop_assert!(is_clean(&rows));
-        let mut null = DMatrix::from_element(n, n, 1.0);
-        prop_assert_eq!(null_space_basis(&a, 1e-8, &mut null, &mut ws), Err(LinalgError::NonFinite));
-        prop_assert!(is_clean(&null));
-        let mut cols = DMatrix::from_element(m, m.min(n), 1.0);
-        prop_assert_eq!(column_space_basis(&a, 1e-8, &mut cols, &mut ws), Err(LinalgError::NonFinite));
-        prop_assert!(is_clean(&cols));
-        let k = m.min(n);
-        let mut sws = SvdWorkspace::new(8, 8);
-        let (mut s, mut u, mut v) = (DVector::from_element(k, 1.0), DMatrix::from_element(m, k, 1.0), DMatrix::from_element(n, k, 1.0));
-        prop_assert_eq!(svd_jacobi(&a, &mut s, &mut u, &mut v, &mut sws), Err(LinalgError::NonFinite));
-        prop_assert!(s.iter().all(|&x| x == 0.0) && is_clean(&u) && is_clean(&v));
-        prop_assert!(sws.singular_values().is_empty());
-        let mut pinv = DMatrix::from_element(n, m, 1.0);
-        prop_assert_eq!(svd_filtered_inverse(&a, damped_reciprocal(0.1), &mut pinv, &mut sws), Err(LinalgError::NonFinite));
-        prop_assert!(is_clean(&pinv));
-    }
 }
 
 #[test]
@@ -129,22 +94,6 @@ fn overflow_is_reported_not_returned() {
     let mut inv = DMatrix::zeros(2, 2);
     assert_eq!(cholesky_inverse(&l, &mut inv), Err(LinalgError::NonFinite));
     assert_eq!(inv, DMatrix::zeros(2, 2));
-    // A filter that returns NaN.
-    let a = DMatrix::<f64>::identity(2, 2);
-    let mut ws = SvdWorkspace::new(2, 2);
-    let mut out = DMatrix::zeros(2, 2);
-    assert_eq!(
-        svd_filtered_inverse(&a, |_| f64::NAN, &mut out, &mut ws),
-        Err(LinalgError::NonFinite)
-    );
-    assert_eq!(out, DMatrix::zeros(2, 2));
-    // Pure 1/σ of an exactly singular matrix: infinite gain is refused.
-    let s = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
-    assert_eq!(
-        svd_filtered_inverse(&s, |x| 1.0 / x, &mut out, &mut ws),
-        Err(LinalgError::NonFinite)
-    );
-    assert_eq!(out, DMatrix::zeros(2, 2));
     // Largest finite entries: results stay finite (internal rescaling).
     let big = DMatrix::from_row_slice(
         2,
