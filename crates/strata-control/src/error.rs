@@ -33,15 +33,31 @@ pub enum ControlError {
     /// The dynamics rejected the state or model.
     #[error(transparent)]
     Dynamics(#[from] strata_dynamics::DynamicsError),
-    /// A numerical failure (singular inertia) that the step cannot recover from.
-    #[error("numerical failure: {0}")]
-    Numerical(String),
-}
-
-impl From<strata_linalg::LinalgError> for ControlError {
-    fn from(e: strata_linalg::LinalgError) -> Self {
-        ControlError::Numerical(e.to_string())
-    }
+    /// The mass matrix at the given state is not positive definite to working precision
+    /// (a singular or badly scaled model, or a state far outside the model's range).
+    #[error("the mass matrix is not positive definite at this state ({source}); check the model's inertias, or whether the run diverged")]
+    MassMatrix {
+        /// The factorisation's failure.
+        source: strata_linalg::LinalgError,
+    },
+    /// A task's coordinates or Jacobian came out non-finite.
+    #[error("level {level}: the task evaluation is not finite (a task singular at this state?)")]
+    NonFiniteTask {
+        /// The level (1-based).
+        level: usize,
+    },
+    /// The torque came out non-finite (the inputs were finite).
+    #[error("the torque is not finite at this state")]
+    NonFiniteTorque,
+    /// A level's `J̇` was needed by the decoupling but not evaluated.
+    #[error("decoupling: a level's J̇ is missing")]
+    MissingRate,
+    /// A damping ratio needs the level's task inertia, which the decoupling did not form.
+    #[error("decoupling: the task inertia of a level with a damping ratio was not formed")]
+    MissingTaskInertia,
+    /// A linear-algebra kernel failed in the step.
+    #[error("linear algebra: {0}")]
+    Linalg(#[from] strata_linalg::LinalgError),
 }
 
 /// Result alias of this crate.

@@ -1,6 +1,6 @@
 //! Ready-made hierarchies of the paper, for examples, benchmarks and tests.
 
-use crate::controller::{Damping, LevelSpec, Stiffness, TankParams, TaskSpec};
+use crate::config::{Damping, LevelSpec, Stiffness, TankParams, TaskSpec};
 use crate::error::Result;
 use crate::task::{FramePosition, JointCombination, Manipulability};
 use nalgebra::DMatrix;

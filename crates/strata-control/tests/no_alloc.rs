@@ -89,7 +89,7 @@ fn control_step_does_not_allocate() {
         let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
         let qd = DVector::from_element(6, 0.3);
         c.step(&q, &qd).unwrap();
-        assert_eq!(c.hierarchy().residual().map(|r| r.rank()), Some(3));
+        assert_eq!(c.diagnostics().hierarchy().residual().map(|r| r.rank()), Some(3));
         let n = count(|| {
             for _ in 0..10 {
                 c.step(&q, &qd).unwrap();
@@ -101,7 +101,7 @@ fn control_step_does_not_allocate() {
         );
 
         // More levels than joints (the paper's five, then its levels 2–5 again, which get
-        // rank 0), with both ways of computing the coupling velocities.
+        // rank 0).
         let (model, mut cfg) = common::planar_config(kind);
         cfg.levels.extend(
             presets::paper_simulation_levels(&model)
@@ -110,18 +110,12 @@ fn control_step_does_not_allocate() {
                 .skip(1),
         );
         let mut c = Controller::new(model, cfg).unwrap();
-        for method in [CouplingMethod::Batched, CouplingMethod::PerLevel] {
-            c.set_coupling_method(method);
-            c.step(&q, &qd).unwrap();
-            let n = count(|| {
-                for _ in 0..10 {
-                    c.step(&q, &qd).unwrap();
-                }
-            });
-            assert_eq!(
-                n, 0,
-                "planar, 9 levels, {method:?}, {kind:?}: {n} allocations"
-            );
-        }
+        c.step(&q, &qd).unwrap();
+        let n = count(|| {
+            for _ in 0..10 {
+                c.step(&q, &qd).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "planar, 9 levels, {kind:?}: {n} allocations");
     }
 }

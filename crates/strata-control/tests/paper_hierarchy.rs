@@ -21,10 +21,10 @@ fn manipulability_at_q0_is_table_value() {
     let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
     c.evaluate(&q, &DVector::zeros(6)).unwrap();
     let l = c.levels();
-    assert!((l[0].x[0] - 1.34).abs() < 1e-12 && (l[0].x[1] - 2.29).abs() < 1e-12);
-    assert!((l[1].x[0] - 0.65).abs() < 1e-12);
-    assert!((l[4].x[0] - 1.89).abs() < 5e-3, "m_kin = {}", l[4].x[0]);
-    let v: Vec<f64> = l.iter().map(|l| l.potential).collect();
+    assert!((l[0].x()[0] - 1.34).abs() < 1e-12 && (l[0].x()[1] - 2.29).abs() < 1e-12);
+    assert!((l[1].x()[0] - 0.65).abs() < 1e-12);
+    assert!((l[4].x()[0] - 1.89).abs() < 5e-3, "m_kin = {}", l[4].x()[0]);
+    let v: Vec<f64> = l.iter().map(|l| l.potential()).collect();
     assert!((v[0] - 3.077).abs() < 1e-3 && (v[1] - 1.5125).abs() < 1e-12);
     assert!((v[2] - 0.45).abs() < 1e-12 && (v[3] - 0.25).abs() < 1e-12 && v[4] == 0.0);
 }
@@ -44,8 +44,8 @@ fn decoupling_identities_at_random_states() {
         let q = DVector::from_fn(6, |i, _| builtin::PAPER_PLANAR6_Q0[i] + 0.5 * rnd());
         let qd = DVector::from_fn(6, |_, _| rnd());
         c.evaluate(&q, &qd).unwrap();
-        let h = c.hierarchy();
-        let m = &c.dynamics().mass_matrix;
+        let h = c.diagnostics().hierarchy();
+        let m = &c.diagnostics().dynamics().mass_matrix;
         let mnorm = m.norm();
         let lv = h.levels();
         let ranks: Vec<usize> = lv.iter().map(|l| l.rank()).collect();
@@ -92,10 +92,10 @@ fn decoupling_identities_at_random_states() {
         }
         worst[2] = worst[2].max((qsum - &qd).norm() / qd.norm());
         let tmu = h.tau_mu();
-        let cq = &c.dynamics().coriolis_matrix * &qd;
+        let cq = &c.diagnostics().dynamics().coriolis_matrix * &qd;
         worst[3] = worst[3].max(rel(qd.dot(tmu), qd.norm() * (tmu.norm() + cq.norm())));
         // Kinetic energy splits into the level energies.
-        let ek: f64 = c.levels().iter().map(|l| l.kinetic).sum();
+        let ek: f64 = c.levels().iter().map(|l| l.kinetic()).sum();
         let e = 0.5 * qd.dot(&(m * &qd));
         worst[4] = worst[4].max(rel(ek - e, e));
     }
@@ -133,11 +133,11 @@ fn simulate(kind: ControllerKind) -> (Controller, Vec<f64>, f64, f64) {
         // Energies of one consistent state (before the controller state advances).
         c.evaluate(&q, &qd).unwrap();
         let lv = c.levels();
-        let total: f64 = lv.iter().map(|l| l.level_energy()).sum::<f64>() + c.global_tank();
+        let total: f64 = lv.iter().map(|l| l.level_energy()).sum::<f64>() + c.report().global_tank().map_or(0.0, |t| t.energy);
         totals.push(total);
         for l in lv.iter().skip(1) {
-            min_tank = min_tank.min(l.tank);
-            max_tank_excess = max_tank_excess.max(l.tank - 0.5);
+            min_tank = min_tank.min(l.tank());
+            max_tank_excess = max_tank_excess.max(l.tank() - 0.5);
         }
         let tau = c.step(&q, &qd).unwrap().clone();
         let k1v = acc(&mut data, &q, &qd, &tau);
@@ -172,7 +172,7 @@ fn classical_generates_energy_tanks_do_not() {
     let (rc, rl, rg) = (max_rise(&tc), max_rise(&tl), max_rise(&tg));
     println!("max energy rise: classical {rc:.4e} J, local {rl:.3e} J, global {rg:.3e} J; min local tank {lmin:.4}");
     for (name, ctrl) in [("classical", &c), ("local", &l), ("global", &g)] {
-        let e: Vec<f64> = ctrl.levels().iter().map(|l| l.error).collect();
+        let e: Vec<f64> = ctrl.levels().iter().map(|l| l.error()).collect();
         let es: Vec<String> = e.iter().map(|x| format!("{x:.2e}")).collect();
         println!("{name}: final errors {}", es.join(" "));
         assert!(e[0] < 1e-3 && e[1] < 1e-2, "{name} {e:?}");

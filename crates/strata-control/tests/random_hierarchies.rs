@@ -254,24 +254,14 @@ fn identities_and_eq5_on_random_hierarchies() {
         // formed by the recursion of the module doc, so both are checked against each
         // other here (and τ against finite differences below).
         let tau_fast = c.torque().clone();
-        c.set_z_dot_diagnostics(true);
+        c.set_full_diagnostics(true);
         c.evaluate(&q, &qd).unwrap();
         assert_eq!(
             &tau_fast,
             c.torque(),
             "case {case}: Ż diagnostics changed τ"
         );
-        // Both ways of getting Ż_iᵀ v_i give the same torque; the checks below run on
-        // the batched one (the default picks per-level for small hierarchies).
-        let mut tau_by_method = Vec::new();
-        for method in [CouplingMethod::PerLevel, CouplingMethod::Batched] {
-            c.set_coupling_method(method);
-            c.evaluate(&q, &qd).unwrap();
-            tau_by_method.push(c.torque().clone());
-        }
-        worst[6] =
-            worst[6].max((&tau_by_method[0] - &tau_by_method[1]).norm() / tau_by_method[0].norm());
-        let h = c.hierarchy();
+        let h = c.diagnostics().hierarchy();
         let ranks: Vec<usize> = h.levels().iter().map(|l| l.rank()).collect();
         if total_m > n {
             with_excess += 1;
@@ -279,8 +269,8 @@ fn identities_and_eq5_on_random_hierarchies() {
         if h.residual().is_some() {
             with_residual += 1;
         }
-        let mm = c.dynamics().mass_matrix.clone();
-        let cc = c.dynamics().coriolis_matrix.clone();
+        let mm = c.diagnostics().dynamics().mass_matrix.clone();
+        let cc = c.diagnostics().dynamics().coriolis_matrix.clone();
         let mut all: Vec<&LevelDecoupling> = h.levels().iter().collect();
         if let Some(r) = h.residual() {
             all.push(r);
@@ -360,7 +350,7 @@ fn identities_and_eq5_on_random_hierarchies() {
         }
         // Eq. (5) directly, with SVD bases and finite-difference Ż.
         let rem: Vec<bool> = c
-            .hierarchy()
+            .diagnostics().hierarchy()
             .levels()
             .iter()
             .map(|l| l.basis() == BasisKind::Remaining)
@@ -368,7 +358,7 @@ fn identities_and_eq5_on_random_hierarchies() {
         let mut jac_list = jacs.clone();
         let mut rem_list = rem.clone();
         let mut rank_list = ranks.clone();
-        if let Some(r) = c.hierarchy().residual() {
+        if let Some(r) = c.diagnostics().hierarchy().residual() {
             jac_list.push(DMatrix::identity(n, n));
             rem_list.push(true);
             rank_list.push(r.rank());
@@ -381,7 +371,7 @@ fn identities_and_eq5_on_random_hierarchies() {
             if rank_list.len() > js.len() {
                 js.push(DMatrix::identity(n, n));
             }
-            let m = c.dynamics().mass_matrix.clone();
+            let m = c.diagnostics().dynamics().mass_matrix.clone();
             direct_bases(&m, &js, &rank_list, &rem_list, Some(&sel)).0
         };
         let dp = shifted(&mut c, eps);
@@ -389,7 +379,7 @@ fn identities_and_eq5_on_random_hierarchies() {
         c.evaluate(&q, &qd).unwrap();
         let tau_direct = eq5(&c, &mm, &cc, &qd, &jacs, &d0, &dp, &dm, eps);
         assert_eq!(
-            c.coupling_scale(),
+            c.diagnostics().coupling_scale(),
             1.0,
             "case {case}: τ_μ limited, eq. (5) comparison void"
         );
@@ -398,8 +388,8 @@ fn identities_and_eq5_on_random_hierarchies() {
         cases += 1;
     }
     println!(
-        "{cases} cases ({with_excess} with Σm > n, {with_residual} with a residual level): ZMZ {:.1e}  qd {:.1e}  qd·τμ {:.1e}  μ_off skew {:.1e}  JZ {:.1e}  τ vs eq.(5) {:.1e}  τ batched vs per-level {:.1e}  Żᵀv batched vs Ż {:.1e}",
-        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7]
+        "{cases} cases ({with_excess} with Σm > n, {with_residual} with a residual level): ZMZ {:.1e}  qd {:.1e}  qd·τμ {:.1e}  μ_off skew {:.1e}  JZ {:.1e}  τ vs eq.(5) {:.1e}  Żᵀv vs Ż {:.1e}",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[7]
     );
     assert!(with_excess > 5 && with_residual > 5);
     assert!(
@@ -408,7 +398,6 @@ fn identities_and_eq5_on_random_hierarchies() {
             && worst[2] < 1e-10
             && worst[3] < 1e-9
             && worst[4] < 1e-9
-            && worst[6] < 1e-10
             && worst[7] < 1e-10,
         "{worst:?}"
     );
@@ -416,7 +405,7 @@ fn identities_and_eq5_on_random_hierarchies() {
 }
 
 fn h_levels(c: &Controller) -> Vec<DMatrix<f64>> {
-    c.hierarchy()
+    c.diagnostics().hierarchy()
         .levels()
         .iter()
         .map(|l| l.z().into_owned())
@@ -431,7 +420,7 @@ fn task_jacobians(
 ) -> (Vec<DMatrix<f64>>, ()) {
     c.evaluate(q, qd).unwrap();
     (
-        c.hierarchy()
+        c.diagnostics().hierarchy()
             .levels()
             .iter()
             .map(|l| l.jacobian().into_owned())
@@ -474,10 +463,10 @@ fn eq5(
         }
         tau_mu += jbar[i].transpose() * acc;
     }
-    let mut tau = c.dynamics().gravity_torque.clone() + tau_mu;
+    let mut tau = c.diagnostics().dynamics().gravity_torque.clone() + tau_mu;
     for (i, lvl) in c.levels().iter().enumerate() {
         let _ = &jacs[i];
-        tau += jbar[i].transpose() * (&d0.z[i] * (jacs[i].transpose() * &lvl.force));
+        tau += jbar[i].transpose() * (&d0.z[i] * (jacs[i].transpose() * lvl.force()));
     }
     if r > c.levels().len() {
         // Residual: −d J̄ᵀ Z (Zᵀ v).
@@ -503,14 +492,13 @@ fn z_dot_and_coupling_velocities_match_finite_differences() {
         let mut cfg = ControllerConfig::new(ControllerKind::Classical, levels);
         cfg.residual_damping = 0.7;
         let mut c = Controller::new(model.clone(), cfg).unwrap();
-        c.set_z_dot_diagnostics(true);
-        c.set_coupling_method(CouplingMethod::Batched);
+        c.set_full_diagnostics(true);
         let q = DVector::from_fn(n, |_, _| rng.f() * 1.5);
         let qd = DVector::from_fn(n, |_, _| rng.f());
         let h = 1e-6;
         let zs = |c: &mut Controller, q: &DVector<f64>| -> Vec<DMatrix<f64>> {
             c.evaluate(q, &qd).unwrap();
-            c.hierarchy()
+            c.diagnostics().hierarchy()
                 .levels()
                 .iter()
                 .map(|l| l.z().into_owned())
@@ -519,7 +507,7 @@ fn z_dot_and_coupling_velocities_match_finite_differences() {
         let zp = zs(&mut c, &(&q + &qd * h));
         let zm = zs(&mut c, &(&q - &qd * h));
         c.evaluate(&q, &qd).unwrap();
-        for (i, l) in c.hierarchy().levels().iter().enumerate() {
+        for (i, l) in c.diagnostics().hierarchy().levels().iter().enumerate() {
             let k = l.rank();
             if k == 0 || zp[i].nrows() != k || zm[i].nrows() != k {
                 continue;
@@ -533,7 +521,7 @@ fn z_dot_and_coupling_velocities_match_finite_differences() {
         }
     }
     println!(
-        "{compared} levels: Ż against central differences {worst_zd:.1e}, Żᵀv (batched) {worst_u:.1e}"
+        "{compared} levels: Ż against central differences {worst_zd:.1e}, Żᵀv {worst_u:.1e}"
     );
     assert!(compared > 30, "{compared}");
     assert!(

@@ -33,11 +33,11 @@ fn torques_stay_bounded_through_a_level1_singularity() {
             c.reset();
             let tau = c.evaluate(&q, &qd).unwrap().clone();
             assert!(tau.iter().all(|t| t.is_finite()));
-            let ranks: Vec<usize> = c.levels().iter().map(|l| l.rank).collect();
+            let ranks: Vec<usize> = c.levels().iter().map(|l| l.rank()).collect();
             report.push((eps, tau.norm(), ranks.clone()));
-            max_scale_drop = max_scale_drop.min(c.coupling_scale());
+            max_scale_drop = max_scale_drop.min(c.diagnostics().coupling_scale());
             assert_eq!(
-                ranks.iter().sum::<usize>() + c.hierarchy().residual().map_or(0, |r| r.rank()),
+                ranks.iter().sum::<usize>() + c.diagnostics().hierarchy().residual().map_or(0, |r| r.rank()),
                 6
             );
         }

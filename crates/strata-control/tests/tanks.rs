@@ -52,29 +52,29 @@ fn passivity_identity_24_per_level() {
                 .collect();
             at_state(&mut c, &q, &qd, &mut rng, &tanks);
             for l in c.levels().iter().skip(1) {
-                let s_pot_dot = l.grad.dot(&l.x_hat_dot) + l.tank_rate;
-                let port = -qd.dot(&l.tau_p);
-                let rhs = port - l.alpha * l.flow;
+                let s_pot_dot = l.grad().dot(l.x_hat_dot()) + l.tank_rate();
+                let port = -qd.dot(l.tau_p());
+                let rhs = port - l.alpha() * l.flow();
                 // Each side is a sum of products whose rounding is relative to the
                 // magnitudes multiplied, not to the (possibly cancelling) result:
                 // |q̇|·|τ_p| for the port, |∇V|·|x̂̇| for the potential rate.
-                let scale = qd.norm() * l.tau_p.norm()
-                    + l.flow.abs()
-                    + l.grad.norm() * l.x_hat_dot.norm()
+                let scale = qd.norm() * l.tau_p().norm()
+                    + l.flow().abs()
+                    + l.grad().norm() * l.x_hat_dot().norm()
                     + 1e-9;
                 worst = worst.max((s_pot_dot - rhs).abs() / scale);
                 assert!(
                     s_pot_dot <= port + 1e-10 * scale,
                     "(24) inequality violated"
                 );
-                assert!(l.alpha == 0.0 || l.flow > 0.0);
-                if l.beta == 0.0 {
+                assert!(l.alpha() == 0.0 || l.flow() > 0.0);
+                if l.beta() == 0.0 {
                     seen[0] += 1;
                 }
-                if l.alpha == 1.0 {
+                if l.alpha() == 1.0 {
                     seen[1] += 1;
                 }
-                if l.beta == 1.0 && l.alpha == 0.0 {
+                if l.beta() == 1.0 && l.alpha() == 0.0 {
                     seen[2] += 1;
                 }
             }
@@ -100,16 +100,17 @@ fn global_tank_balance_28() {
             _ => 0.5,
         };
         at_state(&mut c, &q, &qd, &mut rng, &[e]);
-        let (rate, alpha, beta) = c.global_tank_rate();
+        let g = c.report().global_tank().unwrap();
+        let (rate, alpha, beta) = (g.rate, g.alpha, g.beta);
         let lhs: f64 = c
             .levels()
             .iter()
             .skip(1)
-            .map(|l| l.grad.dot(&l.x_hat_dot))
+            .map(|l| l.grad().dot(l.x_hat_dot()))
             .sum::<f64>()
             + rate;
-        let port: f64 = c.levels().iter().skip(1).map(|l| -qd.dot(&l.tau_p)).sum();
-        let flow: f64 = c.levels().iter().skip(1).map(|l| l.flow).sum();
+        let port: f64 = c.levels().iter().skip(1).map(|l| -qd.dot(l.tau_p())).sum();
+        let flow: f64 = c.levels().iter().skip(1).map(|l| l.flow()).sum();
         worst = worst.max((lhs - (port - alpha * flow)).abs() / (port.abs() + flow.abs() + 1e-9));
         if case % 3 == 0 {
             assert_eq!(beta, 0.0, "clutch must be closed at E = E_min");
@@ -117,28 +118,28 @@ fn global_tank_balance_28() {
         if case % 3 == 1 {
             assert_eq!(alpha, if flow > 0.0 { 1.0 } else { 0.0 });
         }
-        assert!(c.levels().iter().skip(1).all(|l| l.beta == beta));
+        assert!(c.levels().iter().skip(1).all(|l| l.beta() == beta));
     }
     assert!(worst < 1e-12, "{worst}");
 }
 
 #[test]
 fn clutch_and_valve_boundaries() {
-    let c = paper(ControllerKind::LocalTanks, Clutch::Hard);
+    let c = Clutch::Hard;
     let p = TankParams {
         initial: 0.5,
         max: 1.0,
         min: 0.2,
     };
-    assert_eq!(c.clutch_of(0.2, &p), 0.0, "E = E_min: closed");
-    assert_eq!(c.clutch_of(0.0, &p), 0.0, "E = 0: closed");
-    assert_eq!(c.clutch_of(0.2 + 1e-12, &p), 1.0);
-    assert_eq!(c.clutch_of(1.0, &p), 1.0, "E = E_max: engaged");
-    let s = paper(ControllerKind::LocalTanks, Clutch::Smooth { band: 0.1 });
-    assert_eq!(s.clutch_of(0.2, &p), 0.0);
-    assert!((s.clutch_of(0.25, &p) - 0.5).abs() < 1e-12);
-    assert_eq!(s.clutch_of(0.3, &p), 1.0);
-    let (a, b) = (s.clutch_of(0.2 + 1e-6, &p), s.clutch_of(0.3 - 1e-6, &p));
+    assert_eq!(c.value(0.2, &p), 0.0, "E = E_min: closed");
+    assert_eq!(c.value(0.0, &p), 0.0, "E = 0: closed");
+    assert_eq!(c.value(0.2 + 1e-12, &p), 1.0);
+    assert_eq!(c.value(1.0, &p), 1.0, "E = E_max: engaged");
+    let s = Clutch::Smooth { band: 0.1 };
+    assert_eq!(s.value(0.2, &p), 0.0);
+    assert!((s.value(0.25, &p) - 0.5).abs() < 1e-12);
+    assert_eq!(s.value(0.3, &p), 1.0);
+    let (a, b) = (s.value(0.2 + 1e-6, &p), s.value(0.3 - 1e-6, &p));
     assert!(
         a > 0.0 && a < 1e-9 && b < 1.0 && b > 1.0 - 1e-9,
         "C¹ at both ends"
@@ -158,10 +159,10 @@ fn tank_never_negative_in_discrete_time_even_with_slow_control() {
             c.step(&q, &qd).unwrap();
             for (l, max) in c.levels().iter().skip(1).zip([0.378, 0.456, 0.063, 0.013]) {
                 if kind == ControllerKind::LocalTanks {
-                    assert!(l.tank >= 0.0 && l.tank <= max + 1e-15, "{}", l.tank);
+                    assert!(l.tank() >= 0.0 && l.tank() <= max + 1e-15, "{}", l.tank());
                 }
             }
-            assert!(c.global_tank() >= 0.0 && c.global_tank() <= 0.910 + 1e-15);
+            assert!(c.report().global_tank().map_or(0.0, |t| t.energy) >= 0.0 && c.report().global_tank().map_or(0.0, |t| t.energy) <= 0.910 + 1e-15);
         }
     }
 }
@@ -349,10 +350,10 @@ fn gains_change_between_steps_with_validation() {
     let mut c = paper(ControllerKind::LocalTanks, Clutch::Hard);
     let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
     c.step(&q, &DVector::zeros(6)).unwrap();
-    let v_before = c.levels()[2].potential;
+    let v_before = c.levels()[2].potential();
     c.set_stiffness(2, 0, &Stiffness::Scalar(80.0)).unwrap();
     c.step(&q, &DVector::zeros(6)).unwrap();
-    assert!((c.levels()[2].potential - 2.0 * v_before).abs() < 1e-9 * v_before.max(1.0));
+    assert!((c.levels()[2].potential() - 2.0 * v_before).abs() < 1e-9 * v_before.max(1.0));
     assert!(c.set_stiffness(2, 0, &Stiffness::Scalar(-1.0)).is_err());
     assert!(c
         .set_stiffness(2, 0, &Stiffness::Matrix(DMatrix::from_element(2, 2, 1.0)))
