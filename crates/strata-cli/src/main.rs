@@ -17,13 +17,14 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Evaluate the rigid-body dynamics (M, C, g, RNEA, Ṁ, frame J and J̇) of a robot at
-    /// given states and print JSON (SPEC §9 layout).
+    /// given states and print JSON.
     Dynamics(dynamics_cmd::DynamicsArgs),
     /// Simulate a scenario (file or embedded name) with one or all controllers; writes
     /// `DIR/<controller>/{log.csv, summary.json}`, figures and `DIR/report.md`.
     Run(sim_cmd::RunArgs),
-    /// Reproduce a result of the paper: `paper-sim` runs the three controllers of
-    /// Section V-A and writes Figs. 4–6 and the report.
+    /// Reproduce a result of the paper: runs the three controllers on `paper-sim`
+    /// (Section V-A) or `paper-experiment` (Section V-B) in both modes and writes their
+    /// logs, Figs. 4–8 and the report with the paper's checks.
     Reproduce(sim_cmd::ReproduceArgs),
     /// List the embedded scenarios.
     Scenarios,

@@ -34,8 +34,11 @@ pub struct RunArgs {
 /// Arguments of `strata reproduce`.
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
-    /// What to reproduce: `paper-sim` (Section V-A, Figs. 4–6), `paper-experiment`
-    /// (Section V-B, Figs. 7–8, in simulation) or `all` (both, into `out/<name>`).
+    /// What to reproduce: `paper-sim` (Section V-A; with the decoupling checks),
+    /// `paper-experiment` (Section V-B in simulation; with sampled mode at 200 Hz) or
+    /// `all` (both, into `out/<name>`). Each writes per-controller logs and summaries in
+    /// both modes, Figs. 4–8 (`fig4_energies` … `fig8_deviations`, PNG and SVG),
+    /// `report.md` and `study.json`.
     #[arg(value_parser = ["paper-sim", "paper-experiment", "all"])]
     what: String,
     /// Output directory (default: `out/<what>`; with `all`: `DIR/<name>` for each).
@@ -224,7 +227,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
             // The decoupling check reruns cut hierarchies: cheap on the planar robot,
             // too slow on the 17-DOF robot for a default run.
             decoupling: name == "paper-sim",
-            // SPEC §8: what sampling costs, at the scenario's rate (above) and at 200 Hz.
+            // What sampling costs: at the scenario's rate (the other mode) and at 200 Hz.
             sampled_rates: if name == "paper-experiment" {
                 vec![200.0]
             } else {

@@ -1,5 +1,6 @@
 //! The `strata` command as a user runs it: listing, a short run with its file contract
-//! (SPEC §9: `log.csv` columns, `summary.json` keys), and bad input as a clear error.
+//! (the `log.csv` columns and `summary.json` keys of `docs/scenario-format.md`,
+//! Outputs), and bad input as a clear error.
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -2,6 +2,10 @@
 
 use std::io::{self, Write};
 
+/// Per-step rises of the audited energy below this (J) are integration noise: they do
+/// not open an active interval (they still count in `energy_generated`).
+pub const NOISE_THRESHOLD: f64 = 1e-9;
+
 /// Logged rows, row-major, with named columns.
 #[derive(Clone, Debug)]
 pub struct Log {

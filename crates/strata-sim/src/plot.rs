@@ -1,4 +1,4 @@
-//! Figures (PNG and SVG, plotters) in the layout of the paper's Figs. 4–6:
+//! Figures (PNG and SVG, plotters) in the layout of the paper's Figs. 4–6 (Section V-A):
 //!
 //! - `fig4_energies`: kinetic, potential (Σ V_i), tank (Σ E_i + E_g) and total energy,
 //!   one panel per controller, intervals where the total rises shaded;
@@ -40,10 +40,33 @@ fn register_font() {
     });
 }
 
-type PlotResult = Result<(), String>;
+/// Errors of drawing or writing a figure, with their cause.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A figure file could not be created.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// PNG encoding failed.
+    #[error("PNG: {0}")]
+    Png(#[from] png::EncodingError),
+    /// The drawing backend failed (bitmap or SVG).
+    #[error("drawing: {0}")]
+    Draw(Box<dyn std::error::Error + Send + Sync>),
+}
 
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
+type PlotResult<T = ()> = Result<T, PlotError>;
+
+/// A backend error that can be kept as the cause.
+trait BackendError: std::error::Error + Send + Sync + 'static {}
+impl<E: std::error::Error + Send + Sync + 'static> BackendError for E {}
+
+fn err<E: BackendError>(e: DrawingAreaErrorKind<E>) -> PlotError {
+    PlotError::Draw(Box::new(e))
 }
 
 fn controller_color(kind: ControllerKind) -> RGBColor {
@@ -105,7 +128,7 @@ fn col(run: &Run, name: &str) -> Vec<f64> {
     run.log.column(name).unwrap_or_default()
 }
 
-/// Draws all three figures for `runs` into `dir` as PNG and SVG.
+/// Draws the five figures (Figs. 4–8) for `runs` into `dir` as PNG and SVG.
 pub fn write_figures(dir: &Path, runs: &[&Run], sc: &Scenario) -> PlotResult {
     register_font();
     let ncols = runs.len();
@@ -159,7 +182,7 @@ pub fn step_windows(sc: &Scenario) -> Vec<[f64; 2]> {
         .collect()
 }
 
-fn draw_figure<DB: DrawingBackend>(
+fn draw_figure<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     name: &str,
     root: &DrawingArea<DB, Shift>,
     runs: &[&Run],
@@ -177,7 +200,7 @@ fn draw_figure<DB: DrawingBackend>(
 
 /// One panel of Figs. 7–8: `(caption, y label, column per run)`, the controllers
 /// overlaid, the step periods shaded.
-fn overlay_panels<DB: DrawingBackend>(
+fn overlay_panels<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     area: &DrawingArea<DB, Shift>,
     runs: &[&Run],
     panels_spec: &[(String, &str, Vec<Vec<f64>>)],
@@ -244,7 +267,7 @@ fn overlay_panels<DB: DrawingBackend>(
 }
 
 /// Fig. 7: level potentials and total energy, controllers overlaid.
-fn fig7<DB: DrawingBackend>(
+fn fig7<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     root: &DrawingArea<DB, Shift>,
     runs: &[&Run],
     levels: &[LevelDef],
@@ -276,7 +299,7 @@ fn fig7<DB: DrawingBackend>(
 }
 
 /// Fig. 8: deviations ‖x̂_i − x_i‖ (levels ≥ 2) and the lowest level's task error.
-fn fig8<DB: DrawingBackend>(
+fn fig8<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     root: &DrawingArea<DB, Shift>,
     runs: &[&Run],
     levels: &[LevelDef],
@@ -312,21 +335,24 @@ fn fig8<DB: DrawingBackend>(
 }
 
 fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> PlotResult {
-    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let file = std::fs::File::create(path).map_err(|source| PlotError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_compression(png::Compression::Fast);
-    let mut wr = enc.write_header().map_err(err)?;
-    wr.write_image_data(rgb).map_err(err)?;
-    wr.finish().map_err(err)?;
+    let mut wr = enc.write_header()?;
+    wr.write_image_data(rgb)?;
+    wr.finish()?;
     Ok(())
 }
 
-fn title_area<DB: DrawingBackend>(
+fn title_area<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-) -> Result<DrawingArea<DB, Shift>, String> {
+) -> PlotResult<DrawingArea<DB, Shift>> {
     root.fill(&WHITE).map_err(err)?;
     let (top, rest) = root.split_vertically(34);
     top.draw_text(
@@ -338,7 +364,7 @@ fn title_area<DB: DrawingBackend>(
     Ok(rest)
 }
 
-fn shade<DB: DrawingBackend>(
+fn shade<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     chart: &mut ChartContext<
         DB,
         Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
@@ -378,7 +404,10 @@ fn visible(intervals: &[[f64; 2]], t: &[f64], y: &[f64], min_rise: f64) -> Vec<[
 }
 
 /// Fig. 4: energies per controller.
-fn fig4<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[&Run]) -> PlotResult {
+fn fig4<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
+    root: &DrawingArea<DB, Shift>,
+    runs: &[&Run],
+) -> PlotResult {
     let area = title_area(root, "Energies (cf. paper Fig. 4); shaded: total energy rises (active intervals, rises ≥ 0.2 % of the scale)")?;
     let panels = area.split_evenly((runs.len(), 1));
     for (run, panel) in runs.iter().zip(panels.iter()) {
@@ -489,7 +518,7 @@ fn error_view(l: &LevelDef) -> ErrorView {
 }
 
 /// Fig. 5: task errors per level, controllers overlaid.
-fn fig5<DB: DrawingBackend>(
+fn fig5<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     root: &DrawingArea<DB, Shift>,
     runs: &[&Run],
     levels: &[LevelDef],
@@ -621,7 +650,7 @@ fn fig5<DB: DrawingBackend>(
 }
 
 /// Fig. 6: level energies, one column per controller.
-fn fig6<DB: DrawingBackend>(
+fn fig6<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
     root: &DrawingArea<DB, Shift>,
     runs: &[&Run],
     levels: &[LevelDef],

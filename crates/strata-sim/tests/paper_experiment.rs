@@ -1,5 +1,5 @@
-//! The paper's experiment in simulation (scenario B, `paper-experiment`, SPEC §7): the
-//! embedded scenario as specified, and shortened runs of it.
+//! The paper's experiment in simulation (`paper-experiment`, Section V-B): the embedded
+//! scenario as written, and shortened runs of it.
 //!
 //! The observations of Section V-B are checked on the whole scenario (12 s, 1 kHz, the
 //! three controllers in parallel); the other tests use shortened runs: the first two
@@ -80,7 +80,7 @@ fn scenario_is_section_v_b() {
 }
 
 /// The whole embedded scenario: every observation of Section V-B that the report checks
-/// holds (`study::experiment_observations`, criteria fixed in advance), except the
+/// holds (`study::experiment_observations`), except the
 /// stricter reading of "similar level-2 performance", which the report explains (the
 /// level-2 tank starts below E_min). The key numbers are also asserted directly.
 #[test]
@@ -184,7 +184,7 @@ fn embedded(name: &str) -> Scenario {
     Scenario::embedded(name).unwrap().unwrap()
 }
 
-/// SPEC §8, embedded `paper-experiment-push`: a push on the left hand (30 N forward and
+/// Embedded `paper-experiment-push`: a push on the left hand (30 N forward and
 /// 20 N down over 0.8 s, ramped; 3 s). For both tank controllers
 /// `S(t) − S(0) ≤ ∫ q̇ᵀ τ_ext dt` at every logged step; the classical controller
 /// generates energy on top of the person's work.
@@ -216,7 +216,7 @@ fn push_on_a_hand_keeps_tank_controllers_passive() {
     }
 }
 
-/// SPEC §8, embedded `paper-experiment-wall`: a stiff wall (10 kN/m, 50 Ns/m) 4 cm below
+/// Embedded `paper-experiment-wall`: a stiff wall (10 kN/m, 50 Ns/m) 4 cm below
 /// the left hand's target after T1, so the hand presses against it from ≈ 0.6 s on (3 s).
 /// Port passivity up to the integrator's error at the contact's kink: it shrinks with the
 /// RK4 step (here 16× for a 4× smaller step), so it is not the controller's.

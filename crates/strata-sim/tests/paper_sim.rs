@@ -1,4 +1,4 @@
-//! The paper's simulation (scenario A, `paper-sim`: 10 s, 1 kHz) in continuous mode,
+//! The paper's simulation (`paper-sim`, Section V-A: 10 s, 1 kHz) in continuous mode,
 //! with the three controllers: energy generation, passivity (total and level-wise),
 //! convergence, decoupling of the levels, and sampled-data mode against continuous mode.
 
@@ -51,7 +51,7 @@ fn scenario_is_table_one() {
     assert_eq!(tanks, vec![0.378, 0.456, 0.063, 0.013]);
     let g = sc.global_tank.unwrap();
     assert!((g.initial - 0.91).abs() < 1e-12 && (g.min - 0.091).abs() < 1e-12);
-    // Initial potentials of paper-sim.md.
+    // Initial potentials of the paper's Table I setup (see docs/theory.md, robot model).
     let l = continuous(ControllerKind::Classical);
     let v: Vec<f64> = (1..=5)
         .map(|i| l.log.column(&format!("potential_{i}")).unwrap()[0])
