@@ -1,18 +1,17 @@
 #!/usr/bin/env bash
 # Speed of one 10 s paper-sim run at 1 kHz (criterion) against a yardstick timed
 # beside it on the same machine: Pinocchio's planar-6 bundle {FK, J, J̇, M, C, g}
-# (bench/pinocchio-cpp). These shared VMs change speed by 1.5-2x from minute to minute
-# (another tenant on the same core), so a run time alone says little; its ratio to the
-# yardstick measured in the same minute is what carries over between machines.
+# (bench/pinocchio-cpp). A machine's speed can change from minute to minute (frequency
+# scaling, other load); the run's ratio to the yardstick measured in the same minute is
+# what carries over between machines.
 #
 #   bench/paper-sim-speed.sh [ROUNDS] [CONTROLLER] [MODE]
 #     ROUNDS      criterion runs, each between two bundle timings (default 5)
 #     CONTROLLER  classical | local | global (default classical)
 #     MODE        continuous | sampled (default continuous)
 #
-# Per round it prints the criterion estimate (ms), the bundle before/after (µs), the run in
-# bundles, and the run scaled to a machine whose bundle takes 3.0 µs (the Pinocchio figure
-# the dynamics issue quotes for its reference machine) and 4.9 µs (this VM type uncontended).
+# Per round it prints the criterion estimate (ms), the bundle before/after (µs) and the run
+# in bundles.
 # The first call builds the Pinocchio harness (a venv with the `pin` wheel from PyPI, a few
 # minutes); see bench/pinocchio-cpp/README.md.
 set -euo pipefail
@@ -34,7 +33,7 @@ bundle() {
   bash "$HERE/pinocchio-cpp/run.sh" --robots planar6 --items bundle 2>/dev/null |
     awk '$1 == "planar6" && $3 == "bundle" { print $4 }'
 }
-printf "%-8s %10s %18s %10s %12s %12s\n" round "run ms" "bundle µs (pre/post)" bundles "at 3.0 µs" "at 4.9 µs"
+printf "%-8s %10s %18s %10s\n" round "run ms" "bundle µs (pre/post)" bundles
 for r in $(seq 1 "$ROUNDS"); do
   pre="$(bundle)"
   est="$("$BENCH" --bench "$NAME" 2>&1 | awk '/time:/ { gsub(/\[/, ""); print $4 " " $5 }')"
@@ -47,6 +46,6 @@ r, est, unit, pre, post = sys.argv[1], float(sys.argv[2]), sys.argv[3], float(sy
 est *= {"s": 1000.0, "ms": 1.0, "µs": 1e-3}[unit]
 b = 0.5 * (pre + post) / 1000.0  # µs
 n = est * 1000.0 / b             # the run in bundles
-print(f"{r:<8} {est:10.1f} {pre/1000:8.2f} / {post/1000:<8.2f} {n:10.0f} {n*3.0/1000:9.1f} ms {n*4.9/1000:9.1f} ms")
+print(f"{r:<8} {est:10.1f} {pre/1000:8.2f} / {post/1000:<8.2f} {n:10.0f}")
 EOF
 done

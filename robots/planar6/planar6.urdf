@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
-  Strata: the planar 6-DOF robot of the paper's simulation (Scenario A, paper-sim).
-  Conventions: shared/scenarios/paper-sim.md of the Strata project.
+  Strata: the planar 6-DOF robot of the paper's simulation (Section V-A, scenario paper-sim).
+  Conventions: docs/theory.md of the Strata project (the paper's planar robot).
   - joint1: prismatic, carriage slides along world +x.
   - link1 ("leg"): carriage + leg, 0.25 m along +y; 1 kg point mass at its middle.
   - joint2..joint6: revolute, axis (0,0,-1): a positive angle turns the next link

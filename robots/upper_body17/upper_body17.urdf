@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   Strata: "upper_body17", a 17-DOF humanoid upper body (torso 3 + two 7-DOF arms) for the
-  simulation of the paper's experiment (SPEC.md section 7, paper section V-B).
+  simulation of the paper's experiment (paper section V-B).
   Written for Strata from simple geometric approximations; no third-party content.
   Its sizes and masses are of the class of DLR's Rollin' Justin upper body with arms of the
   DLR LWR III / KUKA LWR 4 class. It is APPROXIMATE and it is NOT the DLR model.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Check robots/planar6/planar6.urdf against shared/scenarios/paper-sim.md with Pinocchio.
+"""Check robots/planar6/planar6.urdf against the paper's planar robot (docs/theory.md) with Pinocchio.
 
 - TCP at q0 = (1.34, 2.29) and the analytic formula of the scenario at random q (1e-12);
 - Sigma q2..6 = 0.65, m_kin = sqrt(det(J J^T)) = 1.89 at q0 (J: rows x, y, Sigma q2..6);

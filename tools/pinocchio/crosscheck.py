@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Cross-check Strata's rigid-body dynamics against Pinocchio (the SPEC's reference, §2, §9).
+"""Cross-check Strata's rigid-body dynamics against Pinocchio.
 
 For every robot configuration in ROBOTS:
   1. build the Pinocchio model (pin.buildModelFromUrdf: fixed base; pin.buildReducedModel
@@ -11,7 +11,7 @@ For every robot configuration in ROBOTS:
   3. write the states file {"states": [{"q", "qd", "qdd"}], "frames": [...]} in Strata's
      joint order (taken from `strata dynamics --list-joints`);
   4. run `strata dynamics --urdf FILE [--lock J=V ...] [--gravity gx,gy,gz] --states F
-     [--frame NAME ...]` and read its JSON (stdout, layout of SPEC §9);
+     [--frame NAME ...]` and read its JSON (stdout, layout in ARCHITECTURE.md);
   5. compare, printing one table per robot, and exit non-zero if any error > --tol (1e-9).
 
 Error measure, for every quantity A (matrix, vector, or scalar) and every state:

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Test aid: a stand-in for `strata dynamics` computed with Pinocchio.
 
-It implements the CLI contract of SPEC §9 that crosscheck.py drives, so the cross-check
+It implements the `strata dynamics` CLI contract (ARCHITECTURE.md) that crosscheck.py drives, so the cross-check
 harness can be tested before (or independently of) the Rust binary:
 
   fake_strata.py dynamics --urdf FILE [--lock J=V ...] [--gravity gx,gy,gz]

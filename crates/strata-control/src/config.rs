@@ -168,7 +168,11 @@ impl ControllerConfig {
 
 /// The validated `dim × dim` stiffness of one task (tangent stiffness for rotations and
 /// unilateral springs, used by the damping design).
-pub(crate) fn stiffness_block(what: &str, stiffness: &Stiffness, dim: usize) -> Result<DMatrix<f64>> {
+pub(crate) fn stiffness_block(
+    what: &str,
+    stiffness: &Stiffness,
+    dim: usize,
+) -> Result<DMatrix<f64>> {
     let mut kb = DMatrix::zeros(dim, dim);
     match stiffness {
         Stiffness::Scalar(k) => {
@@ -199,7 +203,11 @@ pub(crate) fn stiffness_block(what: &str, stiffness: &Stiffness, dim: usize) -> 
 }
 
 /// The validated damping matrix (zeros when designed from a ratio) and the ratio.
-pub(crate) fn damping_spec(what: &str, damping: &Damping, m: usize) -> Result<(DMatrix<f64>, Option<f64>)> {
+pub(crate) fn damping_spec(
+    what: &str,
+    damping: &Damping,
+    m: usize,
+) -> Result<(DMatrix<f64>, Option<f64>)> {
     match damping {
         Damping::Matrix(d) => {
             if d.nrows() != m {

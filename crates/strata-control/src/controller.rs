@@ -179,7 +179,12 @@ impl Controller {
 
     /// Changes the stiffness of task `task` on level `level` (0-based) between steps.
     /// Validated as at construction; allocates (not for the real-time loop's hot path).
-    pub fn set_stiffness(&mut self, level: usize, task: usize, stiffness: &Stiffness) -> Result<()> {
+    pub fn set_stiffness(
+        &mut self,
+        level: usize,
+        task: usize,
+        stiffness: &Stiffness,
+    ) -> Result<()> {
         let what = format!("level {} task {} stiffness", level + 1, task + 1);
         self.levels
             .get_mut(level)

@@ -19,7 +19,12 @@ fn tracked_modal_damping_stays_close_to_the_exact_design() {
     let mut ws = GeneralizedEigenWorkspace::new(17);
     for (step, (q, qd)) in states.iter().enumerate() {
         c.step(q, qd).unwrap();
-        for (li, (lvl, hl)) in c.levels().iter().zip(c.diagnostics().hierarchy().levels()).enumerate() {
+        for (li, (lvl, hl)) in c
+            .levels()
+            .iter()
+            .zip(c.diagnostics().hierarchy().levels())
+            .enumerate()
+        {
             let phi = hl.task_inverse_inertia().expect("ratio damping needs Φ");
             let lambda = phi.clone().try_inverse().unwrap();
             let m = phi.nrows();

@@ -89,7 +89,10 @@ fn control_step_does_not_allocate() {
         let q = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
         let qd = DVector::from_element(6, 0.3);
         c.step(&q, &qd).unwrap();
-        assert_eq!(c.diagnostics().hierarchy().residual().map(|r| r.rank()), Some(3));
+        assert_eq!(
+            c.diagnostics().hierarchy().residual().map(|r| r.rank()),
+            Some(3)
+        );
         let n = count(|| {
             for _ in 0..10 {
                 c.step(&q, &qd).unwrap();

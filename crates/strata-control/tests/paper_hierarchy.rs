@@ -133,7 +133,8 @@ fn simulate(kind: ControllerKind) -> (Controller, Vec<f64>, f64, f64) {
         // Energies of one consistent state (before the controller state advances).
         c.evaluate(&q, &qd).unwrap();
         let lv = c.levels();
-        let total: f64 = lv.iter().map(|l| l.level_energy()).sum::<f64>() + c.report().global_tank().map_or(0.0, |t| t.energy);
+        let total: f64 = lv.iter().map(|l| l.level_energy()).sum::<f64>()
+            + c.report().global_tank().map_or(0.0, |t| t.energy);
         totals.push(total);
         for l in lv.iter().skip(1) {
             min_tank = min_tank.min(l.tank());

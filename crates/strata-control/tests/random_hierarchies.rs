@@ -166,7 +166,7 @@ struct Direct {
     z: Vec<DMatrix<f64>>,
 }
 
-/// The SPEC construction, independently: `P_i` from the augmented Jacobian with a
+/// The textbook construction (`docs/theory.md`, hierarchical decoupling), independently: `P_i` from the augmented Jacobian with a
 /// pseudo-inverse, bases of the row spaces of `J_i P_i M⁻¹` (or of `P_r M⁻¹` for the
 /// levels that take all that remains), with the row-space selection `S` frozen so the
 /// basis is smooth in time (needed for the finite-difference `Ż`).
@@ -350,7 +350,8 @@ fn identities_and_eq5_on_random_hierarchies() {
         }
         // Eq. (5) directly, with SVD bases and finite-difference Ż.
         let rem: Vec<bool> = c
-            .diagnostics().hierarchy()
+            .diagnostics()
+            .hierarchy()
             .levels()
             .iter()
             .map(|l| l.basis() == BasisKind::Remaining)
@@ -405,7 +406,8 @@ fn identities_and_eq5_on_random_hierarchies() {
 }
 
 fn h_levels(c: &Controller) -> Vec<DMatrix<f64>> {
-    c.diagnostics().hierarchy()
+    c.diagnostics()
+        .hierarchy()
         .levels()
         .iter()
         .map(|l| l.z().into_owned())
@@ -420,7 +422,8 @@ fn task_jacobians(
 ) -> (Vec<DMatrix<f64>>, ()) {
     c.evaluate(q, qd).unwrap();
     (
-        c.diagnostics().hierarchy()
+        c.diagnostics()
+            .hierarchy()
             .levels()
             .iter()
             .map(|l| l.jacobian().into_owned())
@@ -498,7 +501,8 @@ fn z_dot_and_coupling_velocities_match_finite_differences() {
         let h = 1e-6;
         let zs = |c: &mut Controller, q: &DVector<f64>| -> Vec<DMatrix<f64>> {
             c.evaluate(q, &qd).unwrap();
-            c.diagnostics().hierarchy()
+            c.diagnostics()
+                .hierarchy()
                 .levels()
                 .iter()
                 .map(|l| l.z().into_owned())
@@ -520,9 +524,7 @@ fn z_dot_and_coupling_velocities_match_finite_differences() {
             compared += 1;
         }
     }
-    println!(
-        "{compared} levels: Ż against central differences {worst_zd:.1e}, Żᵀv {worst_u:.1e}"
-    );
+    println!("{compared} levels: Ż against central differences {worst_zd:.1e}, Żᵀv {worst_u:.1e}");
     assert!(compared > 30, "{compared}");
     assert!(
         worst_zd < 1e-6 && worst_u < 1e-6,

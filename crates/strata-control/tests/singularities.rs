@@ -37,7 +37,11 @@ fn torques_stay_bounded_through_a_level1_singularity() {
             report.push((eps, tau.norm(), ranks.clone()));
             max_scale_drop = max_scale_drop.min(c.diagnostics().coupling_scale());
             assert_eq!(
-                ranks.iter().sum::<usize>() + c.diagnostics().hierarchy().residual().map_or(0, |r| r.rank()),
+                ranks.iter().sum::<usize>()
+                    + c.diagnostics()
+                        .hierarchy()
+                        .residual()
+                        .map_or(0, |r| r.rank()),
                 6
             );
         }

@@ -34,7 +34,10 @@ fn skipped_rates_give_the_same_torques() {
             let b = full.evaluate(q, qd).unwrap().clone();
             assert_eq!(a, b, "{kind:?}: torques differ at q = {q}");
             let last = &lean.diagnostics().hierarchy().levels()[4];
-            assert_eq!(last.basis(), full.diagnostics().hierarchy().levels()[4].basis());
+            assert_eq!(
+                last.basis(),
+                full.diagnostics().hierarchy().levels()[4].basis()
+            );
             bases.push(last.basis());
         }
         // Both kinds occur, and a projected basis right after a remaining one (the step
@@ -43,7 +46,9 @@ fn skipped_rates_give_the_same_torques() {
         assert_eq!(bases[5], BasisKind::Projected, "{kind:?}: {bases:?}");
         assert_eq!(bases[4], BasisKind::Remaining, "{kind:?}: {bases:?}");
         // With every J̇ evaluated, the accessor holds the task's J̇ on every level.
-        let last = full.diagnostics().hierarchy().levels()[4].jacobian_dot().clone_owned();
+        let last = full.diagnostics().hierarchy().levels()[4]
+            .jacobian_dot()
+            .clone_owned();
         assert!(last.iter().any(|&v| v != 0.0));
     }
 }

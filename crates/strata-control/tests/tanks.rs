@@ -162,7 +162,10 @@ fn tank_never_negative_in_discrete_time_even_with_slow_control() {
                     assert!(l.tank() >= 0.0 && l.tank() <= max + 1e-15, "{}", l.tank());
                 }
             }
-            assert!(c.report().global_tank().map_or(0.0, |t| t.energy) >= 0.0 && c.report().global_tank().map_or(0.0, |t| t.energy) <= 0.910 + 1e-15);
+            assert!(
+                c.report().global_tank().map_or(0.0, |t| t.energy) >= 0.0
+                    && c.report().global_tank().map_or(0.0, |t| t.energy) <= 0.910 + 1e-15
+            );
         }
     }
 }

@@ -14,10 +14,11 @@ use strata_control::{Controller, ControllerKind};
 /// The rigid-body terms of the controller's last evaluation (the controller knows the
 /// model exactly, so at its state they are the plant's).
 pub fn rigid_body_terms(ctrl: &Controller) -> RigidBodyTerms<'_> {
-    let data = ctrl.dynamics();
+    let diag = ctrl.diagnostics();
+    let data = diag.dynamics();
     RigidBodyTerms {
-        mass_factor: ctrl.mass_matrix_factor(),
-        coriolis_velocity: ctrl.hierarchy().coriolis_velocity(),
+        mass_factor: diag.mass_matrix_factor(),
+        coriolis_velocity: diag.hierarchy().coriolis_velocity(),
         gravity: &data.gravity_torque,
         kinematics: data,
     }
@@ -61,28 +62,28 @@ pub fn level_count(ctrl: &Controller) -> usize {
 pub fn level(ctrl: &Controller, i: usize) -> LevelView<'_> {
     let l = &ctrl.levels()[i];
     LevelView {
-        kinetic: l.kinetic,
-        potential: l.potential,
-        tank: l.tank,
-        error: l.error,
-        deviation: l.deviation,
-        beta: l.beta,
-        alpha: l.alpha,
-        rank: l.rank,
-        beta_switches: l.beta_switches,
-        x: l.x.as_slice(),
-        x_hat: l.x_hat.as_slice(),
-        target: l.target.as_slice(),
+        kinetic: l.kinetic(),
+        potential: l.potential(),
+        tank: l.tank(),
+        error: l.error(),
+        deviation: l.deviation(),
+        beta: l.beta(),
+        alpha: l.alpha(),
+        rank: l.rank(),
+        beta_switches: l.beta_switches(),
+        x: l.x().as_slice(),
+        x_hat: l.x_hat().as_slice(),
+        target: l.target().as_slice(),
     }
 }
 
 /// `Σ V_i` of the last evaluation.
 pub fn potential_sum(ctrl: &Controller) -> f64 {
-    ctrl.levels().iter().map(|l| l.potential).sum()
+    ctrl.report().potential()
 }
 
-/// The global tank of the last evaluation.
-#[derive(Clone, Copy, Debug)]
+/// The global tank of the last evaluation (all zero without one).
+#[derive(Clone, Copy, Debug, Default)]
 pub struct GlobalView {
     /// Energy (J; 0 without a global tank).
     pub energy: f64,
@@ -96,13 +97,14 @@ pub struct GlobalView {
 
 /// The global tank.
 pub fn global(ctrl: &Controller) -> GlobalView {
-    let (_, alpha, beta) = ctrl.global_tank_rate();
-    GlobalView {
-        energy: ctrl.global_tank(),
-        alpha,
-        beta,
-        beta_switches: ctrl.global_beta_switches(),
-    }
+    ctrl.report()
+        .global_tank()
+        .map_or(GlobalView::default(), |t| GlobalView {
+            energy: t.energy,
+            alpha: t.alpha,
+            beta: t.beta,
+            beta_switches: t.switches,
+        })
 }
 
 /// The torque of the last evaluation.
@@ -112,7 +114,7 @@ pub fn torque(ctrl: &Controller) -> &DVector<f64> {
 
 /// Whether the hierarchy has a damping-only residual level.
 pub fn has_residual_level(ctrl: &Controller) -> bool {
-    ctrl.hierarchy().residual().is_some()
+    ctrl.diagnostics().hierarchy().residual().is_some()
 }
 
 /// The task Jacobians `J_i` and `J̇_i` of the first `levels` levels of the last
@@ -121,7 +123,8 @@ pub fn task_jacobians(
     ctrl: &Controller,
     levels: usize,
 ) -> impl Iterator<Item = (DMatrixView<'_, f64>, DMatrixView<'_, f64>)> {
-    ctrl.hierarchy()
+    ctrl.diagnostics()
+        .hierarchy()
         .levels()
         .iter()
         .take(levels)
@@ -147,7 +150,7 @@ impl TankLayout {
         let mut k: usize = if kind == ControllerKind::Classical {
             0
         } else {
-            lv.iter().skip(1).map(|l| l.x_hat.len()).sum()
+            lv.iter().skip(1).map(|l| l.x_hat().len()).sum()
         };
         let mut local = Vec::new();
         if kind == ControllerKind::LocalTanks {

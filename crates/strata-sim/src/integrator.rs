@@ -54,17 +54,16 @@ impl Rk4 {
         h: f64,
         y: &mut [f64],
     ) -> Result<(), S::Error> {
-        let len = y.len();
         for (stage, (c, dt)) in [(0usize, 0.5), (1, 0.5), (2, 1.0)].iter().enumerate() {
-            for i in 0..len {
-                self.ys[i] = y[i] + dt * h * self.k[*c][i];
+            for ((ys, y), k) in self.ys.iter_mut().zip(y.iter()).zip(&self.k[*c]) {
+                *ys = y + dt * h * k;
             }
             let (_, dst) = self.k.split_at_mut(stage + 1);
             sys.derivative(t + dt * h, &self.ys, &mut dst[0])?;
         }
-        let k = &self.k;
-        for i in 0..len {
-            y[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        let [k1, k2, k3, k4] = &self.k;
+        for (i, y) in y.iter_mut().enumerate() {
+            *y += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         Ok(())
     }

@@ -5,7 +5,8 @@ use strata_control::ControllerKind;
 use strata_sim::study::report;
 use strata_sim::{run_study, Mode, PaperChecks, Scenario, StudyOptions, EMBEDDED};
 
-/// `paper-sim`'s text with `paper_checks` removed and a shorter duration.
+/// `paper-sim`'s text with `paper_checks` removed, its own name and description, and a
+/// shorter duration.
 fn user_copy_of_paper_sim(duration: f64) -> String {
     let text = EMBEDDED
         .iter()
@@ -20,6 +21,8 @@ fn user_copy_of_paper_sim(duration: f64) -> String {
                 format!("duration = {duration}")
             } else if l.starts_with("name") {
                 "name = \"my-planar\"".to_string()
+            } else if l.starts_with("description") {
+                "description = \"a planar robot of my own\"".to_string()
             } else {
                 l.to_string()
             }

@@ -186,7 +186,11 @@ pub(crate) fn transpose_into(src: &DMatrix<f64>, dst: &mut DMatrix<f64>) {
 /// and the update of the explicit projector if lower levels need it) when `proj` is
 /// given. In per-level mode (`!ctx.batched`) the level's `Wᵀ` and remaining-space basis
 /// come from the explicit `N_i` of `proj`; otherwise from the stacked form.
-#[allow(clippy::too_many_arguments)]
+///
+/// The phases, in order: the transposes of `J` and `J̇` ([`refresh_transposes`]), the
+/// task metric `M⁻¹ Jᵀ` and `Φ` ([`task_metric`]), the rank decision on the projected
+/// Gram matrix ([`rank_decision`]), the kept rows ([`keep_rows`]), the level's blocks of
+/// the stacked form ([`stacked_blocks`]) and the rates `Ż`, `Λ̇` ([`basis_rates`]).
 pub(crate) fn level_basis(
     lvl: &mut LevelDecoupling,
     prev: &Stack,
@@ -196,9 +200,32 @@ pub(crate) fn level_basis(
     s1: &mut DMatrix<f64>,
     proj: Option<&mut Projector>,
 ) -> Result<()> {
-    let n = ctx.minv.nrows();
-    let m = lvl.m;
     lvl.basis = kind;
+    refresh_transposes(lvl);
+    // The explicit projector serves the level's own basis in per-level mode.
+    let explicit = if ctx.batched { None } else { proj.as_deref() };
+    task_metric(lvl, kind, ctx, explicit.is_some())?;
+    if remaining == 0 {
+        lvl.rank = 0;
+        return Ok(());
+    }
+    let k = rank_decision(lvl, prev, kind, ctx, remaining, s1, explicit)?;
+    lvl.rank = k;
+    if k == 0 {
+        return Ok(());
+    }
+    keep_rows(lvl, kind, k);
+    stacked_blocks(lvl, prev, ctx, k)?;
+    match proj {
+        Some(pj) => basis_rates(lvl, pj, k, remaining),
+        None => Ok(()),
+    }
+}
+
+/// `Jᵀ`, whether `J` selects joints, and `J̇ᵀ` — recomputed only when `J` or `J̇`
+/// changed since the last evaluation (or the level holds its Jacobian).
+fn refresh_transposes(lvl: &mut LevelDecoupling) {
+    let m = lvl.m;
     let unchanged = lvl.derived_valid
         && lvl.rate_valid
         && (lvl.jacobian_held
@@ -227,11 +254,19 @@ pub(crate) fn level_basis(
         lvl.is_selection = false;
         lvl.jdot_zero = true;
     }
-    // The explicit projector serves the level's own basis in per-level mode.
-    let explicit_basis = !ctx.batched && proj.is_some();
-    if lvl.want_phi || (kind == BasisKind::Projected && !explicit_basis) {
-        // Aᵀ = M⁻¹ Jᵀ
+}
+
+/// `Aᵀ = M⁻¹ Jᵀ` when the stacked projection or `Φ` needs it, and the task's inverse
+/// inertia `Φ = J M⁻¹ Jᵀ` when the level wants it (gathers for a joint selection).
+fn task_metric(
+    lvl: &mut LevelDecoupling,
+    kind: BasisKind,
+    ctx: &Context<'_>,
+    explicit: bool,
+) -> Result<()> {
+    if lvl.want_phi || (kind == BasisKind::Projected && !explicit) {
         if lvl.is_selection {
+            let n = ctx.minv.nrows();
             for (a, &col) in lvl.selection.iter().enumerate() {
                 lvl.at.as_mut_slice()[a * n..a * n + n].copy_from_slice(ctx.minv.col(col));
             }
@@ -263,113 +298,148 @@ pub(crate) fn level_basis(
             )?;
         }
     }
-    if remaining == 0 {
-        lvl.rank = 0;
-        return Ok(());
-    }
-    let kp = prev.k;
-    let (d, tol) = match kind {
-        BasisKind::Projected => {
-            match proj.as_deref() {
-                Some(pj) if explicit_basis => {
-                    // Wᵀ = N Jᵀ, G = J N Jᵀ (gathers from N for a joint selection).
-                    if lvl.is_selection {
-                        for (a, &ca) in lvl.selection.iter().enumerate() {
-                            lvl.wt.as_mut_slice()[a * n..a * n + n]
-                                .copy_from_slice(pj.n.column(ca).as_slice());
-                            for (b, &cb) in lvl.selection.iter().enumerate() {
-                                lvl.g[(b, a)] = pj.n[(cb, ca)];
-                            }
-                        }
-                    } else {
-                        gemm(
-                            1.0,
-                            MatRef::from(&pj.n),
-                            Op::N,
-                            MatRef::from(&lvl.jt),
-                            Op::N,
-                            0.0,
-                            MatMut::from(&mut lvl.wt).left(m),
-                        )?;
-                    }
-                }
-                _ => {
-                    // Wᵀ = N Jᵀ = M⁻¹ Jᵀ − Σ_j X_jᵀ (Z_j Jᵀ)
-                    MatMut::from(&mut lvl.wt)
-                        .left(m)
-                        .copy_from(MatRef::from(&lvl.at))?;
-                    if kp > 0 {
-                        let p = MatMut::from(&mut *s1).block(0, 0, kp, m);
-                        if lvl.is_selection {
-                            gather_unit(prev.zt_ref(), &lvl.selection[..m], p);
-                        } else {
-                            gemm(
-                                1.0,
-                                prev.zt_ref(),
-                                Op::T,
-                                MatRef::from(&lvl.jt),
-                                Op::N,
-                                0.0,
-                                p,
-                            )?;
-                        }
-                        gemm(
-                            -1.0,
-                            prev.xt_ref(),
-                            Op::N,
-                            MatRef::from(&*s1).block(0, 0, kp, m),
-                            Op::N,
-                            1.0,
-                            MatMut::from(&mut lvl.wt).left(m),
-                        )?;
-                    }
-                }
-            }
-            // G = W Jᵀ (= J N Jᵀ), exactly symmetric so round-off cannot make the
-            // pivoting asymmetric. On the first level N = M⁻¹, so G is Φ if computed.
-            if kp == 0 && lvl.want_phi {
-                MatMut::from(&mut lvl.g)
-                    .block(0, 0, m, m)
-                    .copy_from(MatRef::from(&lvl.phi))?;
-            } else if !(explicit_basis && lvl.is_selection) {
-                strided::gemm_tn_symmetric(
-                    1.0,
-                    MatRef::from(&lvl.wt).left(m),
-                    MatRef::from(&lvl.jt),
-                    MatMut::from(&mut lvl.g).block(0, 0, m, m),
-                )?;
-            }
+    Ok(())
+}
+
+/// The level's rank: a pivoted Cholesky of the Gram matrix of its candidate rows in the
+/// space the levels above leave (`G = J N Jᵀ` for a task, `N` itself for the remaining
+/// space), at most `remaining` pivots. Leaves the candidate rows in `wt`, the factor of
+/// `Λ` in `lam_chol` and the pivots in `perm`.
+fn rank_decision(
+    lvl: &mut LevelDecoupling,
+    prev: &Stack,
+    kind: BasisKind,
+    ctx: &Context<'_>,
+    remaining: usize,
+    s1: &mut DMatrix<f64>,
+    explicit: Option<&Projector>,
+) -> Result<usize> {
+    let n = ctx.minv.nrows();
+    match (kind, explicit) {
+        (BasisKind::Projected, _) => {
+            projected_gram(lvl, prev, ctx, s1, explicit)?;
             // Scale of the unprojected task, max_a ‖J_a‖² · max diag(M⁻¹): within a
             // factor n of max diag(J M⁻¹ Jᵀ), and enough for a relative threshold.
-            let jmax = (0..m)
+            let jmax = (0..lvl.m)
                 .map(|a| {
                     let c = &lvl.jt.as_slice()[a * n..a * n + n];
                     strided::dot(c, c)
                 })
                 .fold(0.0, f64::max);
-            (m, ctx.rank_tol * jmax * ctx.minv_scale)
-        }
-        BasisKind::Remaining => (n, 1e-14 * ctx.minv_scale),
-    };
-    let k = match (kind, proj.as_deref()) {
-        (BasisKind::Projected, _) => {
-            pivoted_cholesky(&lvl.g, d, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm)
+            let tol = ctx.rank_tol * jmax * ctx.minv_scale;
+            Ok(pivoted_cholesky(
+                &lvl.g,
+                lvl.m,
+                tol,
+                remaining,
+                &mut lvl.lam_chol,
+                &mut lvl.perm,
+            ))
         }
         // Exactly `remaining` directions are left; the tolerance only guards against
         // round-off. The explicit N is its own Gram matrix (N M N = N), its columns the
         // candidate rows.
-        (BasisKind::Remaining, Some(pj)) if explicit_basis => {
+        (BasisKind::Remaining, Some(pj)) => {
+            let tol = 1e-14 * ctx.minv_scale;
             lvl.wt.as_mut_slice()[..n * n].copy_from_slice(pj.n.as_slice());
-            pivoted_cholesky(&pj.n, n, tol, remaining, &mut lvl.lam_chol, &mut lvl.perm)
+            Ok(pivoted_cholesky(
+                &pj.n,
+                n,
+                tol,
+                remaining,
+                &mut lvl.lam_chol,
+                &mut lvl.perm,
+            ))
         }
-        (BasisKind::Remaining, _) => remaining_basis(lvl, prev, ctx, tol, remaining),
-    };
-    lvl.rank = k;
-    if k == 0 {
-        return Ok(());
+        (BasisKind::Remaining, None) => {
+            let tol = 1e-14 * ctx.minv_scale;
+            Ok(remaining_basis(lvl, prev, ctx, tol, remaining))
+        }
     }
-    // Kept rows: Zᵀ = columns of Wᵀ, J_pᵀ, J̇_pᵀ.
-    let unit_rows = kind == BasisKind::Remaining || lvl.is_selection;
+}
+
+/// A task's candidate rows `Wᵀ = N Jᵀ` and their Gram matrix `G = W Jᵀ = J N Jᵀ`, from
+/// the explicit `N` or from the stacked form `N = M⁻¹ − Σ_j X_jᵀ Z_j`.
+fn projected_gram(
+    lvl: &mut LevelDecoupling,
+    prev: &Stack,
+    ctx: &Context<'_>,
+    s1: &mut DMatrix<f64>,
+    explicit: Option<&Projector>,
+) -> Result<()> {
+    let (n, m, kp) = (ctx.minv.nrows(), lvl.m, prev.k);
+    match explicit {
+        // Wᵀ = N Jᵀ, G = J N Jᵀ (gathers from N for a joint selection).
+        Some(pj) if lvl.is_selection => {
+            for (a, &ca) in lvl.selection.iter().enumerate() {
+                lvl.wt.as_mut_slice()[a * n..a * n + n].copy_from_slice(pj.n.column(ca).as_slice());
+                for (b, &cb) in lvl.selection.iter().enumerate() {
+                    lvl.g[(b, a)] = pj.n[(cb, ca)];
+                }
+            }
+        }
+        Some(pj) => gemm(
+            1.0,
+            MatRef::from(&pj.n),
+            Op::N,
+            MatRef::from(&lvl.jt),
+            Op::N,
+            0.0,
+            MatMut::from(&mut lvl.wt).left(m),
+        )?,
+        None => {
+            // Wᵀ = N Jᵀ = M⁻¹ Jᵀ − Σ_j X_jᵀ (Z_j Jᵀ)
+            MatMut::from(&mut lvl.wt)
+                .left(m)
+                .copy_from(MatRef::from(&lvl.at))?;
+            if kp > 0 {
+                let p = MatMut::from(&mut *s1).block(0, 0, kp, m);
+                if lvl.is_selection {
+                    gather_unit(prev.zt_ref(), &lvl.selection[..m], p);
+                } else {
+                    gemm(
+                        1.0,
+                        prev.zt_ref(),
+                        Op::T,
+                        MatRef::from(&lvl.jt),
+                        Op::N,
+                        0.0,
+                        p,
+                    )?;
+                }
+                gemm(
+                    -1.0,
+                    prev.xt_ref(),
+                    Op::N,
+                    MatRef::from(&*s1).block(0, 0, kp, m),
+                    Op::N,
+                    1.0,
+                    MatMut::from(&mut lvl.wt).left(m),
+                )?;
+            }
+        }
+    }
+    // G = W Jᵀ (= J N Jᵀ), exactly symmetric so round-off cannot make the pivoting
+    // asymmetric. On the first level N = M⁻¹, so G is Φ if computed.
+    if kp == 0 && lvl.want_phi {
+        MatMut::from(&mut lvl.g)
+            .block(0, 0, m, m)
+            .copy_from(MatRef::from(&lvl.phi))?;
+    } else if !(explicit.is_some() && lvl.is_selection) {
+        strided::gemm_tn_symmetric(
+            1.0,
+            MatRef::from(&lvl.wt).left(m),
+            MatRef::from(&lvl.jt),
+            MatMut::from(&mut lvl.g).block(0, 0, m, m),
+        )?;
+    }
+    Ok(())
+}
+
+/// The `k` kept rows, in pivot order: `Zᵀ` from the candidate rows `Wᵀ`, the projected
+/// task rows `J_pᵀ` and `J̇_pᵀ` (unit rows for the remaining space).
+fn keep_rows(lvl: &mut LevelDecoupling, kind: BasisKind, k: usize) {
+    let n = lvl.jt.nrows();
     let jpdot_zero = kind == BasisKind::Remaining || lvl.jdot_zero;
     for row in 0..k {
         let p = lvl.perm[row];
@@ -396,15 +466,32 @@ pub(crate) fn level_basis(
             }
         }
     }
+    lvl.jpd_zero = jpdot_zero;
+}
+
+/// Whether the kept rows are unit vectors (joint selection or remaining space), so
+/// products with them are gathers.
+fn unit_rows(lvl: &LevelDecoupling) -> bool {
+    lvl.basis == BasisKind::Remaining || lvl.is_selection
+}
+
+/// The level's blocks of the stacked form: `Q = X_{<i} J_pᵀ` (its column block of `Uᵀ`)
+/// and `Ĵ_dᵀ = J̇_pᵀ − Ĵ_d,<iᵀ Q` in batched mode, and `Xᵀ = Zᵀ Λ⁻¹` always.
+fn stacked_blocks(
+    lvl: &mut LevelDecoupling,
+    prev: &Stack,
+    ctx: &Context<'_>,
+    k: usize,
+) -> Result<()> {
+    let kp = prev.k;
+    let unit = unit_rows(lvl);
     let (jpt, jpdt) = (
         MatRef::from(&lvl.jpt).left(k),
         MatRef::from(&lvl.jpdt).left(k),
     );
-    lvl.jpd_zero = jpdot_zero;
     if kp > 0 && ctx.batched {
-        // Q = X_{<i} J_pᵀ: the level's column block of Uᵀ.
         let q = MatMut::from(&mut lvl.uq).block(0, 0, kp, k);
-        if unit_rows {
+        if unit {
             gather_unit(prev.xt_ref(), &lvl.unit_cols[..k], q);
         } else {
             gemm(1.0, prev.xt_ref(), Op::T, jpt, Op::N, 0.0, q)?;
@@ -412,10 +499,10 @@ pub(crate) fn level_basis(
     }
     // Ĵ_dᵀ = J̇_pᵀ − Ĵ_d,<iᵀ Q (the level's rows of U⁻¹ J̇_p).
     let from_above = kp > 0 && prev.jd_any;
-    lvl.jd_nonzero = ctx.batched && (!jpdot_zero || from_above);
+    lvl.jd_nonzero = ctx.batched && (!lvl.jpd_zero || from_above);
     if lvl.jd_nonzero {
         let mut jd = MatMut::from(&mut lvl.jdhat).left(k);
-        if jpdot_zero {
+        if lvl.jpd_zero {
             jd.fill(0.0);
         } else {
             jd.copy_from(jpdt)?;
@@ -433,11 +520,25 @@ pub(crate) fn level_basis(
         MatRef::from(&lvl.lam_chol).block(0, 0, k, k),
         MatMut::from(&mut lvl.xt).left(k),
     )?;
-    let Some(pj) = proj else {
-        return Ok(());
-    };
-    // Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ (gathers of Ṅ for unit rows).
-    if unit_rows {
+    Ok(())
+}
+
+/// `Żᵀ = Ṅ J_pᵀ + N J̇_pᵀ` from the explicit projector, and — when lower levels remain —
+/// `Λ̇ = Ż J_pᵀ + Z J̇_pᵀ` and the projector's update past this level.
+fn basis_rates(
+    lvl: &mut LevelDecoupling,
+    pj: &mut Projector,
+    k: usize,
+    remaining: usize,
+) -> Result<()> {
+    let n = lvl.jt.nrows();
+    let unit = unit_rows(lvl);
+    let (jpt, jpdt) = (
+        MatRef::from(&lvl.jpt).left(k),
+        MatRef::from(&lvl.jpdt).left(k),
+    );
+    // Gathers of Ṅ for unit rows.
+    if unit {
         for (row, &c) in lvl.unit_cols[..k].iter().enumerate() {
             lvl.zdt.as_mut_slice()[row * n..row * n + n]
                 .copy_from_slice(pj.ndot.column(c).as_slice());
@@ -453,23 +554,22 @@ pub(crate) fn level_basis(
             0.0,
             zdt.reborrow(),
         )?;
-        if !jpdot_zero {
+        if !lvl.jpd_zero {
             gemm(1.0, MatRef::from(&pj.n), Op::N, jpdt, Op::N, 1.0, zdt)?;
         }
     }
     if k < remaining {
-        // Λ̇ = Ż J_pᵀ + Z J̇_pᵀ, then the lower levels' N and Ṅ.
         let mut ld = MatMut::from(&mut lvl.lamdot).block(0, 0, k, k);
         let (zt, zdt) = (
             MatRef::from(&lvl.zt).left(k),
             MatRef::from(&lvl.zdt).left(k),
         );
-        if unit_rows {
+        if unit {
             gather_unit(zdt, &lvl.unit_cols[..k], ld.reborrow());
         } else {
             gemm(1.0, zdt, Op::T, jpt, Op::N, 0.0, ld.reborrow())?;
         }
-        if !jpdot_zero {
+        if !lvl.jpd_zero {
             gemm(1.0, zt, Op::T, jpdt, Op::N, 1.0, ld.reborrow())?;
         }
         symmetrize(ld);

@@ -148,7 +148,13 @@ pub(crate) fn block_diagonal_product(
 /// `a` (`n × K`, contiguous columns, blocks at `offsets`) and column `i` of `t` (`n × L`,
 /// contiguous columns), i.e. `r_i = A_iᵀ t_i` stacked (the off-diagonal blocks are never
 /// needed).
-pub(crate) fn block_diagonal_dots(n: usize, a: &[f64], offsets: &[(usize, usize)], t: &[f64], r: &mut [f64]) {
+pub(crate) fn block_diagonal_dots(
+    n: usize,
+    a: &[f64],
+    offsets: &[(usize, usize)],
+    t: &[f64],
+    r: &mut [f64],
+) {
     for (i, &(off, k)) in offsets.iter().enumerate() {
         let ti = &t[i * n..i * n + n];
         for c in off..off + k {

@@ -29,7 +29,11 @@ impl Rng {
 fn random_tree(rng: &mut Rng, n: usize) -> Model {
     let mut b = RobotBuilder::new("random").link("base", None);
     for k in 1..=n {
-        let parent = if k == 1 { "base".to_string() } else { format!("l{}", rng.u(k - 1) + 1) };
+        let parent = if k == 1 {
+            "base".to_string()
+        } else {
+            format!("l{}", rng.u(k - 1) + 1)
+        };
         let axis = Vector3::new(rng.f(), rng.f(), rng.f() + 0.3);
         b = b
             .link(
@@ -45,7 +49,10 @@ fn random_tree(rng: &mut Rng, n: usize) -> Model {
                 JointKind::Revolute { axis },
                 &parent,
                 &format!("l{k}"),
-                Transform::from_xyz_rpy([0.1 * rng.f(), 0.1 * rng.f(), 0.3], [rng.f(), rng.f(), 0.0]),
+                Transform::from_xyz_rpy(
+                    [0.1 * rng.f(), 0.1 * rng.f(), 0.3],
+                    [rng.f(), rng.f(), 0.0],
+                ),
             );
     }
     Model::from_description(&b.build())
@@ -58,12 +65,20 @@ fn random_levels(rng: &mut Rng, model: &Model, count: usize) -> Vec<LevelSpec> {
     let n = model.nv();
     (0..count)
         .map(|li| {
-            let task: Box<dyn Task> = if rng.f() > 0.0 {
+            // A frame's position may have a rank-deficient Jacobian (the frame of link k
+            // sits on joint k's axis), where a damping ratio is undefined: frame tasks
+            // get a damping matrix, joint combinations (full rank) a damping ratio.
+            let (task, damping): (Box<dyn Task>, Damping) = if rng.f() > 0.0 {
                 let frame = format!("l{}", 1 + rng.u(n));
-                Box::new(FramePosition::new(model, &frame, &[0, 1, 2]).unwrap())
+                let task = FramePosition::new(model, &frame, &[0, 1, 2]).unwrap();
+                (
+                    Box::new(task),
+                    Damping::Matrix(DMatrix::identity(3, 3) * 5.0),
+                )
             } else {
                 let w = DMatrix::from_fn(1 + rng.u(3), n, |_, _| rng.f());
-                Box::new(JointCombination::new("w", w).unwrap())
+                let task = JointCombination::new("w", w).unwrap();
+                (Box::new(task), Damping::Ratio(0.7))
             };
             let dim = task.dim();
             LevelSpec {
@@ -73,7 +88,7 @@ fn random_levels(rng: &mut Rng, model: &Model, count: usize) -> Vec<LevelSpec> {
                     stiffness: Stiffness::Scalar(20.0),
                     target: vec![0.1; dim],
                 }],
-                damping: Damping::Ratio(0.7),
+                damping,
                 drift_gain: 5.0,
                 tank: None,
             }
@@ -87,14 +102,26 @@ fn compare(c: &mut Controller, q: &DVector<f64>, qd: &DVector<f64>) -> (f64, f64
     let mut us: Vec<Vec<DVector<f64>>> = Vec::new();
     for method in [CouplingMethod::PerLevel, CouplingMethod::Batched] {
         c.set_coupling_method(method);
-        c.evaluate(q, qd).unwrap();
+        if let Err(e) = c.evaluate(q, qd) {
+            let dims: Vec<usize> = c.levels().iter().map(|l| l.x().len()).collect();
+            panic!("{method:?} n={} dims={dims:?} q={q:?}: {e}", q.len());
+        }
         taus.push(c.torque().clone());
         let levels = c.diagnostics().hierarchy().levels();
-        us.push(levels.iter().map(|l| l.coupling_velocity().into_owned()).collect());
+        us.push(
+            levels
+                .iter()
+                .map(|l| l.coupling_velocity().into_owned())
+                .collect(),
+        );
     }
     let tau = (&taus[0] - &taus[1]).norm() / taus[0].norm();
     let scale = us[0].iter().map(|u| u.norm()).fold(1e-12, f64::max);
-    let u = us[0].iter().zip(&us[1]).map(|(a, b)| (a - b).norm() / scale).fold(0.0, f64::max);
+    let u = us[0]
+        .iter()
+        .zip(&us[1])
+        .map(|(a, b)| (a - b).norm() / scale)
+        .fold(0.0, f64::max);
     (tau, u)
 }
 
@@ -106,8 +133,17 @@ fn batched_and_per_level_coupling_agree() {
     // The paper's robot with its five levels and levels 2–5 again (rank 0).
     let model = strata_dynamics::builtin::paper_planar6();
     let mut levels = presets::paper_simulation_levels(&model).unwrap();
-    levels.extend(presets::paper_simulation_levels(&model).unwrap().into_iter().skip(1));
-    let mut c = Controller::new(model, ControllerConfig::new(ControllerKind::Classical, levels)).unwrap();
+    levels.extend(
+        presets::paper_simulation_levels(&model)
+            .unwrap()
+            .into_iter()
+            .skip(1),
+    );
+    let mut c = Controller::new(
+        model,
+        ControllerConfig::new(ControllerKind::Classical, levels),
+    )
+    .unwrap();
     let q0 = DVector::from_vec(strata_dynamics::builtin::PAPER_PLANAR6_Q0.to_vec());
     for _ in 0..5 {
         let q = q0.map(|x| x + 0.3 * rng.f());
@@ -120,10 +156,19 @@ fn batched_and_per_level_coupling_agree() {
         let model = random_tree(&mut rng, n);
         let count = 2 + rng.u(5);
         let levels = random_levels(&mut rng, &model, count);
-        let mut c = Controller::new(model, ControllerConfig::new(ControllerKind::Classical, levels)).unwrap();
+        let mut c = Controller::new(
+            model,
+            ControllerConfig::new(ControllerKind::Classical, levels),
+        )
+        .unwrap();
         let q = DVector::from_fn(n, |_, _| 1.5 * rng.f());
         let qd = DVector::from_fn(n, |_, _| rng.f());
         record(compare(&mut c, &q, &qd));
     }
-    assert!(worst.0 < 1e-10 && worst.1 < 1e-10, "τ {:e}, u {:e}", worst.0, worst.1);
+    assert!(
+        worst.0 < 1e-10 && worst.1 < 1e-10,
+        "τ {:e}, u {:e}",
+        worst.0,
+        worst.1
+    );
 }

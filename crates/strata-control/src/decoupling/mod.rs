@@ -78,17 +78,19 @@ mod projector;
 pub use basis::DEFAULT_RANK_TOL;
 pub use level::LevelDecoupling;
 
+use crate::error::Result;
 use basis::level_basis;
 use batched::{block_diagonal_dots, block_diagonal_product, Stack};
-use projector::Projector;
-use crate::error::Result;
 use nalgebra::{DMatrix, DVector};
+use projector::Projector;
 use strata_linalg::strided::{self, gemm, MatMut, MatRef};
 use strata_linalg::Op;
 
 /// How a step gets the coupling velocities `u_i = Ż_iᵀ v_i` of `τ_μ`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum CouplingMethod {
+// The fixed methods are chosen only by the in-crate agreement test.
+#[cfg_attr(not(test), allow(dead_code))]
+pub(crate) enum CouplingMethod {
     /// [`CouplingMethod::Batched`] when the levels have two or more directions each on
     /// average (`n ≥ 2 (r + 1)`), else [`CouplingMethod::PerLevel`]: many rank-one levels
     /// make the per-level products matrix–vector sized, where call overhead decides.
@@ -319,15 +321,48 @@ impl Hierarchy {
         mdot: MatRef<'_>,
         per_level: bool,
     ) -> Result<()> {
-        let n = self.n;
+        self.level_velocities(m, qd, per_level)?;
+        // Q̇ = Zᵀ V (shares q̇_i = Z_iᵀ v_i), U = Żᵀ V (u_i = Ż_iᵀ v_i).
+        let (n, kk) = (self.n, self.stack.k);
+        let nl = self.levels.len() + usize::from(self.residual_active);
+        let offsets = &self.stack.offsets[..nl];
+        block_diagonal_product(
+            n,
+            self.stack.zt.as_slice(),
+            offsets,
+            &self.v_all.as_slice()[..kk],
+            self.qd_all.as_mut_slice(),
+        );
+        if per_level {
+            block_diagonal_product(
+                n,
+                self.stack.zdt.as_slice(),
+                offsets,
+                &self.v_all.as_slice()[..kk],
+                self.u_all.as_mut_slice(),
+            );
+        } else {
+            self.coupling_velocities(minv, mdot, kk, nl)?;
+        }
+        self.coupling_torque(m, c, qd)
+    }
+
+    /// `y = Zᵀ M q̇` for all stacked rows, then per level `v_i = Λ_i⁻¹ y_i` and the kinetic
+    /// energy `½ v_iᵀ y_i`; the batched coupling also gets them as the block matrix `V`
+    /// (`K × L`, `v_i` in its rows of column `i`).
+    fn level_velocities(
+        &mut self,
+        m: &DMatrix<f64>,
+        qd: &DVector<f64>,
+        per_level: bool,
+    ) -> Result<()> {
         let kk = self.stack.k;
         let residual_active = self.residual_active;
         let nl = self.levels.len() + usize::from(residual_active);
-        let (mr, cr) = (MatRef::from(m), MatRef::from(c));
         // y = Zᵀ M q̇ for all stacked rows.
         gemm(
             1.0,
-            mr,
+            MatRef::from(m),
             Op::N,
             MatRef::from(qd),
             Op::N,
@@ -376,26 +411,22 @@ impl Hierarchy {
             self.v_all.as_mut_slice()[off..off + k].copy_from_slice(v);
             off += k;
         }
-        // Q̇ = Zᵀ V (shares q̇_i = Z_iᵀ v_i), U = Żᵀ V (u_i = Ż_iᵀ v_i).
-        let offsets = &self.stack.offsets[..nl];
-        block_diagonal_product(
-            n,
-            self.stack.zt.as_slice(),
-            offsets,
-            &self.v_all.as_slice()[..kk],
-            self.qd_all.as_mut_slice(),
-        );
-        if per_level {
-            block_diagonal_product(
-                n,
-                self.stack.zdt.as_slice(),
-                offsets,
-                &self.v_all.as_slice()[..kk],
-                self.u_all.as_mut_slice(),
-            );
-        } else {
-            self.coupling_velocities(minv, mdot, kk, nl)?;
-        }
+        Ok(())
+    }
+
+    /// From the shares `Q̇` and the coupling velocities `U`: `τ_μ = M Xᵀ r` with
+    /// `r_i = Z_i T_i`, `T_i = C q̇ + M Σ_j u_j − M u_i − C q̇_i`; copies each level's
+    /// `q̇_i` and `u_i` out of the stacked products.
+    fn coupling_torque(
+        &mut self,
+        m: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        qd: &DVector<f64>,
+    ) -> Result<()> {
+        let (n, kk) = (self.n, self.stack.k);
+        let residual_active = self.residual_active;
+        let nl = self.levels.len() + usize::from(residual_active);
+        let (mr, cr) = (MatRef::from(m), MatRef::from(c));
         // A = M U, B = C Q̇; column i of T = C q̇ + M Σ_j u_j − A_i − B_i.
         gemm(
             1.0,
@@ -504,7 +535,7 @@ impl Hierarchy {
     }
 
     /// Chooses how `Ż_iᵀ v_i` is computed (the torques agree to rounding).
-    pub fn set_coupling_method(&mut self, method: CouplingMethod) {
+    pub(crate) fn set_coupling_method(&mut self, method: CouplingMethod) {
         self.coupling = method;
     }
 }
@@ -518,7 +549,6 @@ pub(crate) struct Context<'a> {
     minv_scale: f64,
     rank_tol: f64,
 }
-
 
 #[cfg(test)]
 mod methods_test;

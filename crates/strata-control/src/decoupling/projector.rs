@@ -96,7 +96,14 @@ impl Projector {
 
 /// `N −= z xᵀ`, `Ṅ −= b xᵀ + x bᵀ` with `b = y − h x` (column `c`: `N_c −= x_c z`,
 /// `Ṅ_c −= x_c b + b_c x`) on column-major `n × n` storage, `n = z.len()`.
-pub(crate) fn remove_rank_one(nm: &mut [f64], ndm: &mut [f64], z: &[f64], x: &[f64], y: &[f64], h: f64) {
+pub(crate) fn remove_rank_one(
+    nm: &mut [f64],
+    ndm: &mut [f64],
+    z: &[f64],
+    x: &[f64],
+    y: &[f64],
+    h: f64,
+) {
     let n = z.len();
     let (nm, ndm) = (&mut nm[..n * n], &mut ndm[..n * n]);
     let (z, x, y) = (&z[..n], &x[..n], &y[..n]);

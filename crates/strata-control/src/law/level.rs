@@ -360,7 +360,12 @@ impl LevelState {
     }
 
     /// Changes the stiffness of task `task` (0-based), validated as at construction.
-    pub(crate) fn set_stiffness(&mut self, what: &str, task: usize, stiffness: &Stiffness) -> Result<()> {
+    pub(crate) fn set_stiffness(
+        &mut self,
+        what: &str,
+        task: usize,
+        stiffness: &Stiffness,
+    ) -> Result<()> {
         let b = self
             .blocks
             .get(task)

@@ -5,10 +5,8 @@ use super::{ang, frame, lin, Task};
 use crate::error::{invalid, Result};
 use nalgebra::{DMatrix, DMatrixViewMut, Vector3, Vector6};
 use strata_dynamics::{
-    frame_placement, frame_velocity, point_jacobian_column,
-    point_jacobian_column_dot, Data, Model,
+    frame_placement, frame_velocity, point_jacobian_column, point_jacobian_column_dot, Data, Model,
 };
-
 
 /// A row-major `R × R` matrix of compile-time size.
 type Square<const R: usize> = [[f64; R]; R];

@@ -107,8 +107,8 @@ fn accel_diff(sc: &Scenario, cut: &Scenario, full: &Run, k: usize) -> SimResult<
     let mut cf = new(sc).map_err(control_at(0.0))?;
     let mut cp = new(cut).map_err(control_at(0.0))?;
     // The task accelerations J q̈ + J̇ q̇ need J̇ on every kept level.
-    cf.set_unused_rates(true);
-    cp.set_unused_rates(true);
+    cf.set_full_diagnostics(true);
+    cp.set_full_diagnostics(true);
     let mut data = Data::new(&sc.model);
     let (q0, qd0) = (sc.q0.clone(), sc.qd0.clone());
     let _ = cf.evaluate(&q0, &qd0);
