@@ -84,20 +84,7 @@ pub fn external_torque(
         match &l.kind {
             LoadKind::Joints(v) => out.axpy(s, v, 1.0),
             LoadKind::Frame { frame, wrench, .. } => {
-                strata_dynamics::frame_jacobian(
-                    model,
-                    data,
-                    *frame,
-                    strata_dynamics::ReferenceFrame::LocalWorldAligned,
-                    jac,
-                )?;
-                for j in 0..model.nv() {
-                    let mut acc = 0.0;
-                    for (r, w) in wrench.iter().enumerate() {
-                        acc += jac[(r, j)] * w;
-                    }
-                    out[j] += s * acc;
-                }
+                add_wrench(model, data, *frame, wrench.as_slice(), s, jac, out)?;
             }
             LoadKind::Wall {
                 frame,
@@ -118,22 +105,37 @@ pub fn external_torque(
                 if f == 0.0 {
                     continue;
                 }
-                strata_dynamics::frame_jacobian(
-                    model,
-                    data,
-                    *frame,
-                    strata_dynamics::ReferenceFrame::LocalWorldAligned,
-                    jac,
-                )?;
-                for j in 0..model.nv() {
-                    let mut acc = 0.0;
-                    for r in 0..3 {
-                        acc += jac[(r, j)] * normal[r];
-                    }
-                    out[j] += s * f * acc;
-                }
+                add_wrench(model, data, *frame, normal.as_slice(), s * f, jac, out)?;
             }
         }
+    }
+    Ok(())
+}
+
+/// `out += scale · J_wᵀ w` for a wrench `w` at `frame` (world-aligned; its first
+/// `w.len()` components, force before moment), with `J` written into `jac`.
+fn add_wrench(
+    model: &Model,
+    data: &Data,
+    frame: usize,
+    w: &[f64],
+    scale: f64,
+    jac: &mut Matrix6xX<f64>,
+    out: &mut DVector<f64>,
+) -> strata_dynamics::Result<()> {
+    strata_dynamics::frame_jacobian(
+        model,
+        data,
+        frame,
+        strata_dynamics::ReferenceFrame::LocalWorldAligned,
+        jac,
+    )?;
+    for j in 0..model.nv() {
+        let mut acc = 0.0;
+        for (r, w) in w.iter().enumerate() {
+            acc += jac[(r, j)] * w;
+        }
+        out[j] += scale * acc;
     }
     Ok(())
 }

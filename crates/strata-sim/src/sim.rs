@@ -112,10 +112,15 @@ struct ClosedLoop<'a> {
 impl ClosedLoop<'_> {
     /// Reads `q`, `q̇` from the RK4 state.
     fn set_joints(&mut self, y: &[f64]) {
-        let n = self.n;
-        self.q.as_mut_slice().copy_from_slice(&y[..n]);
-        self.qd.as_mut_slice().copy_from_slice(&y[n..2 * n]);
+        read_joints(y, &mut self.q, &mut self.qd);
     }
+}
+
+/// `q`, `q̇` from the leading `2n` numbers of an RK4 state.
+fn read_joints(y: &[f64], q: &mut DVector<f64>, qd: &mut DVector<f64>) {
+    let n = q.len();
+    q.as_mut_slice().copy_from_slice(&y[..n]);
+    qd.as_mut_slice().copy_from_slice(&y[n..2 * n]);
 }
 
 impl System for ClosedLoop<'_> {
@@ -159,9 +164,7 @@ struct HeldTorque<'a> {
 impl HeldTorque<'_> {
     /// Reads `q`, `q̇` from the RK4 state.
     fn set_joints(&mut self, z: &[f64]) {
-        let n = self.n;
-        self.q.as_mut_slice().copy_from_slice(&z[..n]);
-        self.qd.as_mut_slice().copy_from_slice(&z[n..2 * n]);
+        read_joints(z, &mut self.q, &mut self.qd);
     }
 }
 

@@ -14,7 +14,23 @@ pub fn cholesky_in_place(a: MatMut<'_>, tol: f64) -> Result<()> {
     let n = a.nrows;
     ensure(a.ncols == n, "strided cholesky: matrix must be square")?;
     let (ld, data) = (a.ld, a.data);
-    cholesky_loops(n, data, ld, tol)
+    by_size!(
+        n,
+        cholesky_sized(data, ld, tol),
+        cholesky_loops(n, data, ld, tol)
+    )
+}
+
+/// [`cholesky_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
+#[inline(never)]
+fn cholesky_sized<const N: usize>(data: &mut [f64], ld: usize, tol: f64) -> Result<()> {
+    if ld == N && data.len() >= N * N {
+        // A whole matrix (the usual case): every index a constant, so the loops unroll
+        // without bounds checks.
+        cholesky_loops(N, &mut data[..N * N], N, tol)
+    } else {
+        cholesky_loops(N, data, ld, tol)
+    }
 }
 
 #[inline(always)]
@@ -61,8 +77,28 @@ pub fn cholesky_solve_in_place(l: MatRef<'_>, mut b: MatMut<'_>) -> Result<()> {
         }
         return Ok(());
     }
-    cholesky_solve_loops(n, l, &mut b);
+    by_size!(
+        n,
+        cholesky_solve_sized(l, &mut b),
+        cholesky_solve_loops(n, l, &mut b)
+    );
     Ok(())
+}
+
+/// [`cholesky_solve_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
+#[inline(never)]
+fn cholesky_solve_sized<const N: usize>(l: MatRef<'_>, b: &mut MatMut<'_>) {
+    if l.ld == N && l.data.len() >= N * N {
+        // A whole factor: constant indices (as in `cholesky_sized`).
+        let l = MatRef {
+            data: &l.data[..N * N],
+            ld: N,
+            ..l
+        };
+        cholesky_solve_loops(N, l, b)
+    } else {
+        cholesky_solve_loops(N, l, b)
+    }
 }
 
 #[inline(always)]
@@ -117,8 +153,19 @@ pub fn cholesky_solve_right_in_place(l: MatRef<'_>, b: MatMut<'_>) -> Result<()>
         }
         return Ok(());
     }
-    cholesky_solve_right_loops(rows, l, b);
+    // (The rows are a robot's joints: at a compile-time count the column updates unroll.)
+    by_size!(
+        rows,
+        cholesky_solve_right_sized(l, b),
+        cholesky_solve_right_loops(rows, l, b)
+    );
     Ok(())
+}
+
+/// [`cholesky_solve_right_loops`] for a compile-time row count `R`.
+#[inline(never)]
+fn cholesky_solve_right_sized<const R: usize>(l: MatRef<'_>, b: MatMut<'_>) {
+    cholesky_solve_right_loops(R, l, b)
 }
 
 /// [`cholesky_solve_right_in_place`] after the checks, for `n ≥ 2`.
@@ -190,8 +237,23 @@ pub fn cholesky_inverse(l: MatRef<'_>, out: MatMut<'_>) -> Result<()> {
     }
     let (ld, ldl) = (out.ld, l.ld);
     let (x, ls) = (&mut *out.data, l.data);
-    cholesky_inverse_loops(n, x, ld, ls, ldl);
+    by_size!(
+        n,
+        cholesky_inverse_sized(x, ld, ls, ldl),
+        cholesky_inverse_loops(n, x, ld, ls, ldl)
+    );
     Ok(())
+}
+
+/// [`cholesky_inverse_loops`] for a compile-time size `N`, whose loops the compiler unrolls.
+#[inline(never)]
+fn cholesky_inverse_sized<const N: usize>(x: &mut [f64], ld: usize, ls: &[f64], ldl: usize) {
+    if ld == N && ldl == N && x.len() >= N * N && ls.len() >= N * N {
+        // Whole matrices: constant indices (as in `cholesky_sized`).
+        cholesky_inverse_loops(N, &mut x[..N * N], N, &ls[..N * N], N)
+    } else {
+        cholesky_inverse_loops(N, x, ld, ls, ldl)
+    }
 }
 
 #[inline(always)]
@@ -232,6 +294,46 @@ fn cholesky_inverse_loops(n: usize, x: &mut [f64], ld: usize, ls: &[f64], ldl: u
     for j in 0..n {
         for i in j + 1..n {
             x[i + j * ld] = x[j + i * ld];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    fn spd(n: usize) -> DMatrix<f64> {
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
+        &a * a.transpose() + DMatrix::identity(n, n)
+    }
+
+    /// The compile-time-size kernels (n = 2..=8) give bit for bit the runtime loops'
+    /// results: factor, solves from both sides, inverse.
+    #[test]
+    fn sized_kernels_equal_the_runtime_loops() {
+        for n in 2..=8 {
+            let a = spd(n);
+            let (mut sized, mut general) = (a.clone(), a.clone());
+            cholesky_in_place(MatMut::from(&mut sized), 0.0).unwrap();
+            cholesky_loops(n, general.as_mut_slice(), n, 0.0).unwrap();
+            assert_eq!(sized, general, "n = {n}: factor");
+            let l = MatRef::from(&sized);
+            let rhs = DMatrix::from_fn(n, 3, |i, j| (i + 2 * j) as f64 - 1.5);
+            let (mut xs, mut xg) = (rhs.clone(), rhs.clone());
+            cholesky_solve_in_place(l, MatMut::from(&mut xs)).unwrap();
+            cholesky_solve_loops(n, l, &mut MatMut::from(&mut xg));
+            assert_eq!(xs, xg, "n = {n}: solve");
+            let rhs = rhs.transpose();
+            let rows = rhs.nrows();
+            let (mut ys, mut yg) = (rhs.clone(), rhs.clone());
+            cholesky_solve_right_in_place(l, MatMut::from(&mut ys)).unwrap();
+            cholesky_solve_right_loops(rows, l, MatMut::from(&mut yg));
+            assert_eq!(ys, yg, "n = {n}: right solve");
+            let (mut is, mut ig) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+            cholesky_inverse(l, MatMut::from(&mut is)).unwrap();
+            cholesky_inverse_loops(n, ig.as_mut_slice(), n, sized.as_slice(), n);
+            assert_eq!(is, ig, "n = {n}: inverse");
         }
     }
 }

@@ -148,8 +148,65 @@ fn gemm_blocked(
     if m == 0 || n == 0 {
         return Ok(());
     }
+    if op_a == Op::N && op_b == Op::N && m == k {
+        // A square `a` of a small robot's size (M, C, M⁻¹, the projectors) times any
+        // number of columns: the whole column in registers, every loop unrolled.
+        by_size!(
+            m,
+            gemm_square(alpha, a, b, beta, &mut c),
+            gemm_general(alpha, a, op_a, b, op_b, beta, &mut c, m, k, n)
+        );
+        return Ok(());
+    }
     gemm_general(alpha, a, op_a, b, op_b, beta, &mut c, m, k, n);
     Ok(())
+}
+
+/// Columns of `c = α a b + β c` for a square `a` of compile-time size `N`.
+#[inline(never)]
+fn gemm_square<const N: usize>(
+    alpha: f64,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    beta: f64,
+    c: &mut MatMut<'_>,
+) {
+    if a.ld == N && a.data.len() >= N * N {
+        // A whole matrix (the usual case): constant indices into `a`, no bounds checks.
+        let a = MatRef {
+            data: &a.data[..N * N],
+            ld: N,
+            ..a
+        };
+        gemm_square_columns::<N>(alpha, a, b, beta, c)
+    } else {
+        gemm_square_columns::<N>(alpha, a, b, beta, c)
+    }
+}
+
+/// [`gemm_square`]'s columns, with `a`'s stride as chosen there.
+#[inline(always)]
+fn gemm_square_columns<const N: usize>(
+    alpha: f64,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+    beta: f64,
+    c: &mut MatMut<'_>,
+) {
+    let lda = a.ld;
+    for j in 0..c.ncols {
+        let bj: &[f64; N] = b.data[j * b.ld..j * b.ld + N]
+            .try_into()
+            .expect("N entries");
+        let mut acc = [0.0; N];
+        for (l, &x) in bj.iter().enumerate() {
+            let al: &[f64; N] = a.data[l * lda..l * lda + N].try_into().expect("N entries");
+            for t in 0..N {
+                acc[t] += al[t] * x;
+            }
+        }
+        store_block(c, 0, j, alpha, beta, &acc);
+    }
 }
 
 /// [`gemm_blocked`] after the checks, for any shape.
@@ -491,4 +548,69 @@ pub fn syrk_lower(alpha: f64, a: MatRef<'_>, beta: f64, mut c: MatMut<'_>) -> Re
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    /// The compile-time-size square product (n = 2..=8) gives bit for bit the general
+    /// kernel's result, for whole and padded storage and β = 0 or not.
+    #[test]
+    fn sized_square_product_equals_the_general_kernel() {
+        for n in 2..=8 {
+            for cols in [1, 3] {
+                let a = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j) % 7) as f64 - 2.5);
+                let b = DMatrix::from_fn(n, cols, |i, j| (i as f64 - j as f64) * 0.3);
+                let c0 = DMatrix::from_fn(n, cols, |i, j| (i * j) as f64 * 0.1);
+                let mut padded = DMatrix::zeros(n + 2, n);
+                padded.rows_mut(0, n).copy_from(&a);
+                for beta in [0.0, 0.5] {
+                    let mut sized = c0.clone();
+                    gemm(
+                        1.5,
+                        MatRef::from(&a),
+                        Op::N,
+                        MatRef::from(&b),
+                        Op::N,
+                        beta,
+                        MatMut::from(&mut sized),
+                    )
+                    .unwrap();
+                    let mut strided = c0.clone();
+                    let ap = MatRef::from(&padded).top(n);
+                    gemm(
+                        1.5,
+                        ap,
+                        Op::N,
+                        MatRef::from(&b),
+                        Op::N,
+                        beta,
+                        MatMut::from(&mut strided),
+                    )
+                    .unwrap();
+                    let mut general = c0.clone();
+                    let mut cm = MatMut::from(&mut general);
+                    gemm_general(
+                        1.5,
+                        MatRef::from(&a),
+                        Op::N,
+                        MatRef::from(&b),
+                        Op::N,
+                        beta,
+                        &mut cm,
+                        n,
+                        n,
+                        cols,
+                    );
+                    assert_eq!(sized, general, "n = {n}, cols = {cols}, β = {beta}");
+                    assert_eq!(
+                        strided, general,
+                        "padded, n = {n}, cols = {cols}, β = {beta}"
+                    );
+                }
+            }
+        }
+    }
 }

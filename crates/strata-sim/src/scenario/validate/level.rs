@@ -224,25 +224,14 @@ impl TaskCx<'_> {
                 "needs `rows`, a subset of [\"x\", \"y\", \"z\", \"rx\", \"ry\", \"rz\"]",
             );
         };
-        let mut rows = Vec::new();
-        for s in r {
-            let i = row_index(s).map_or_else(
-                || {
-                    cx.err(
-                        format!("{at}.rows"),
-                        format!("unknown row '{s}' (x, y, z, rx, ry, rz)"),
-                    )
-                },
-                Ok,
-            )?;
-            if rows.contains(&i) {
-                return cx.err(format!("{at}.rows"), format!("row '{s}' given twice"));
-            }
-            rows.push(i);
-        }
-        if rows.is_empty() {
-            return cx.err(format!("{at}.rows"), "must not be empty");
-        }
+        let rows = distinct_indices(
+            cx,
+            &format!("{at}.rows"),
+            r,
+            row_index,
+            "row",
+            "x, y, z, rx, ry, rz",
+        )?;
         let nv = self.model.nv();
         if rows.len() > nv {
             return cx.err(
@@ -401,24 +390,31 @@ fn axes_of(cx: &Ctx, at: &str, axes: &Option<Vec<String>>) -> Res<Vec<usize>> {
     let Some(a) = axes else {
         return Ok(vec![0, 1, 2]);
     };
+    distinct_indices(cx, &format!("{at}.axes"), a, axis_index, "axis", "x, y, z")
+}
+
+/// The indices of `names` (each known to `index`, none twice, at least one); `what` and
+/// `valid` name one item and the valid names in the messages.
+fn distinct_indices(
+    cx: &Ctx,
+    at: &str,
+    names: &[String],
+    index: fn(&str) -> Option<usize>,
+    what: &str,
+    valid: &str,
+) -> Res<Vec<usize>> {
     let mut out = Vec::new();
-    for s in a {
-        let i = axis_index(s).map_or_else(
-            || {
-                cx.err(
-                    format!("{at}.axes"),
-                    format!("unknown axis '{s}' (x, y, z)"),
-                )
-            },
-            Ok,
-        )?;
+    for s in names {
+        let Some(i) = index(s) else {
+            return cx.err(at, format!("unknown {what} '{s}' ({valid})"));
+        };
         if out.contains(&i) {
-            return cx.err(format!("{at}.axes"), format!("axis '{s}' given twice"));
+            return cx.err(at, format!("{what} '{s}' given twice"));
         }
         out.push(i);
     }
     if out.is_empty() {
-        return cx.err(format!("{at}.axes"), "must not be empty");
+        return cx.err(at, "must not be empty");
     }
     Ok(out)
 }
