@@ -143,6 +143,7 @@ pub struct Recorder {
     first_total: Option<f64>,
     first_levels: Vec<f64>,
     tanks: Vec<f64>,
+    last_kinetic: f64,
 }
 
 impl Recorder {
@@ -166,6 +167,7 @@ impl Recorder {
             first_total: None,
             first_levels: vec![0.0; r],
             tanks: vec![0.0; r],
+            last_kinetic: 0.0,
         }
     }
 
@@ -182,6 +184,7 @@ impl Recorder {
         log_it: bool,
     ) {
         let (t, kinetic) = (p.t, p.kinetic);
+        self.last_kinetic = kinetic;
         let r = self.lay.levels;
         let g = cio::global(ctrl);
         let mut global = g.energy;
@@ -256,6 +259,19 @@ impl Recorder {
             );
             self.log.push_row(&self.row);
         }
+    }
+
+    /// How far the kinetic energy of the last recorded state exceeds what the run could
+    /// have given it: `K ÷ (max(S(0), 0) + 1 J + |W_ext| + |W_setpoints| + clamped-in)`,
+    /// with `S(0)` the first recorded total. Every law stays below 1 up to its own
+    /// generation; a run far above has diverged.
+    pub fn kinetic_over_budget(&self, books: &Books) -> (f64, f64) {
+        let budget = self.first_total.unwrap_or(0.0).max(0.0)
+            + 1.0
+            + books.ext_work.abs()
+            + books.setpoint_work.abs()
+            + books.clamp_added;
+        (self.last_kinetic / budget, budget)
     }
 
     /// The rest of a logged row: joints, audit terms, task coordinates.

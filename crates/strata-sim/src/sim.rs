@@ -68,9 +68,10 @@ pub fn simulate(
         progress,
     };
     let ctrl = match mode {
-        Mode::Continuous => lp.continuous(ctrl, q, qd)?,
-        Mode::Sampled => lp.sampled(ctrl, q, qd)?,
-    };
+        Mode::Continuous => lp.continuous(ctrl, q, qd),
+        Mode::Sampled => lp.sampled(ctrl, q, qd),
+    }
+    .map_err(|e| lp.explain(e))?;
     (lp.progress)(1.0);
     let info = RunInfo {
         mode,
@@ -86,6 +87,15 @@ pub fn simulate(
         summary,
     })
 }
+
+/// A run whose kinetic energy exceeds its budget ([`Recorder::kinetic_over_budget`]) this
+/// many times has diverged: no law comes near it (the tank laws stay at 1 up to their
+/// generation, the classical one far below this even when sampling costs it energy).
+const DIVERGED: f64 = 1e6;
+
+/// Above this many times its budget, a numerical failure of the controller or the plant
+/// is reported as the run's divergence.
+const DIVERGING: f64 = 10.0;
 
 /// What both modes carry along a run.
 struct Loop<'a, 'p> {
@@ -223,13 +233,13 @@ impl Loop<'_, '_> {
             if step.is_multiple_of(substeps) {
                 let period = step / substeps;
                 self.books.ext_work = y[iw];
-                self.record_from_controller(&sys, t, Some(period));
+                self.record_from_controller(&sys, t, Some(period))?;
             }
             rk.finish_step(&mut sys, t, h, &mut y)?;
             sys.ctrl.release_clutch();
             let t1 = t + h;
             if !finite(&y) {
-                return Err(SimError::Diverged { t: t1 });
+                return Err(SimError::not_finite(t1));
             }
             self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t1)?;
         }
@@ -239,14 +249,19 @@ impl Loop<'_, '_> {
         let kinematics = cio::rigid_body_terms(&sys.ctrl).kinematics;
         sys.plant.load_at(t, &sys.qd, kinematics)?;
         self.books.ext_work = y[iw];
-        self.record_from_controller(&sys, t, None);
+        self.record_from_controller(&sys, t, None)?;
         Ok(sys.ctrl)
     }
 
     /// Records the controller's last evaluation with the plant's load at its state (the
     /// RK4 stage just evaluated there); `period`: the control period (`None`: the final
     /// row).
-    fn record_from_controller(&mut self, sys: &ClosedLoop, t: f64, period: Option<usize>) {
+    fn record_from_controller(
+        &mut self,
+        sys: &ClosedLoop,
+        t: f64,
+        period: Option<usize>,
+    ) -> SimResult<()> {
         let terms = cio::rigid_body_terms(&sys.ctrl);
         let sample = PlantSample {
             t,
@@ -255,22 +270,54 @@ impl Loop<'_, '_> {
             qd: &sys.qd,
             tau_ext: sys.plant.tau_ext(),
         };
-        self.record(&sys.ctrl, sample, None, period);
+        self.record(&sys.ctrl, sample, None, period)
     }
 
     /// Feeds the recorder at control period `period` (`None`: the final row); logs
-    /// every `log_every`-th period and the final row, reports progress.
+    /// every `log_every`-th period and the final row, reports progress. Fails when the
+    /// kinetic energy has grown [`DIVERGED`] times beyond its budget.
     fn record(
         &mut self,
         ctrl: &Controller,
         sample: PlantSample,
         pre: Option<(&TankLayout, &[f64])>,
         period: Option<usize>,
-    ) {
+    ) -> SimResult<()> {
+        let (t, kinetic) = (sample.t, sample.kinetic);
         let log_it = period.is_none_or(|p| p.is_multiple_of(self.sc.log_every));
         self.rec.record(ctrl, sample, &self.books, pre, log_it);
         if let Some(p) = period.filter(|p| p.is_multiple_of(self.report_every)) {
             (self.progress)(p as f64 / self.sc.control_steps() as f64);
+        }
+        let (ratio, budget) = self.rec.kinetic_over_budget(&self.books);
+        if ratio > DIVERGED {
+            return Err(SimError::Diverged {
+                t,
+                what: format!(
+                    "the kinetic energy is {kinetic:.3e} J, more than {DIVERGED:.0e} times \
+                     the energy the run started with and was given ({budget:.3e} J)"
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// A failure of the controller or the plant at a state whose kinetic energy is far
+    /// beyond its budget is the run's divergence, not a numerical fault of that state.
+    fn explain(&self, e: SimError) -> SimError {
+        let (ratio, budget) = self.rec.kinetic_over_budget(&self.books);
+        match e {
+            SimError::Control { t, .. } | SimError::Dynamics { t, .. } if ratio > DIVERGING => {
+                SimError::Diverged {
+                    t,
+                    what: format!(
+                        "the kinetic energy reached {:.3e} J against a budget of {budget:.3e} J \
+                         just before the failure ({e})",
+                        ratio * budget
+                    ),
+                }
+            }
+            e => e,
         }
     }
 
@@ -324,12 +371,12 @@ impl Loop<'_, '_> {
             sys.plant.load(t, &sys.q, &sys.qd)?;
             self.books.ext_work = z[2 * n];
             let sample = plant_sample(&sys, t);
-            self.record(&ctrl, sample, Some((&tl, &pre)), Some(period));
+            self.record(&ctrl, sample, Some((&tl, &pre)), Some(period))?;
             for sub in 0..substeps {
                 let ts = t + sub as f64 * h;
                 rk.step(&mut sys, ts, h, &mut z)?;
                 if !finite(&z) {
-                    return Err(SimError::Diverged { t: ts + h });
+                    return Err(SimError::not_finite(ts + h));
                 }
             }
         }
@@ -339,7 +386,7 @@ impl Loop<'_, '_> {
         sys.plant.load(t, &sys.q, &sys.qd)?;
         self.books.ext_work = z[2 * n];
         let sample = plant_sample(&sys, t);
-        self.record(&ctrl, sample, None, None);
+        self.record(&ctrl, sample, None, None)?;
         Ok(ctrl)
     }
 

@@ -81,7 +81,7 @@ pub fn integrator_check(sc: &Scenario, energy: f64, duration: f64) -> SimResult<
         }
         rk.finish_step(&mut sys, t, h, &mut y)?;
         if !finite(&y) {
-            return Err(SimError::Diverged { t: t + h });
+            return Err(SimError::not_finite(t + h));
         }
     }
     let e0 = e0.unwrap_or(0.0);

@@ -29,7 +29,7 @@ pub use report::report;
 
 use crate::checks::{decoupling, integrator_check, DecouplingCheck};
 use crate::error::SimError;
-use crate::scenario::{Mode, Scenario};
+use crate::scenario::{controller_name, Mode, Scenario};
 use crate::sim::{simulate, Run};
 use crate::summary::IntegratorCheck;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -110,7 +110,16 @@ fn run_jobs(
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(job) = jobs.get(i) else { break };
-                let r = simulate(&job.scenario, job.kind, job.mode, &mut |f| report(i, f));
+                let r = simulate(&job.scenario, job.kind, job.mode, &mut |f| report(i, f)).map_err(
+                    |e| {
+                        e.in_run(format!(
+                            "controller {}, {} mode at {} Hz",
+                            controller_name(job.kind),
+                            job.mode.name(),
+                            job.scenario.control_rate
+                        ))
+                    },
+                );
                 report(i, 1.0);
                 results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
             });
