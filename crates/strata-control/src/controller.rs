@@ -359,8 +359,21 @@ impl Controller {
     fn evaluate_law(&mut self, qd: &DVector<f64>) -> Result<()> {
         let h = self.period;
         let (mut base_sum, mut c_sum) = (0.0, 0.0);
-        for (lvl, hl) in self.levels.iter_mut().zip(&self.hierarchy.levels) {
-            law::prepare_level(lvl, hl, qd)?;
+        for (li, (lvl, hl)) in self
+            .levels
+            .iter_mut()
+            .zip(&self.hierarchy.levels)
+            .enumerate()
+        {
+            law::prepare_level(lvl, hl, qd).map_err(|e| match e {
+                ControlError::Linalg(source) if lvl.damping_ratio.is_some() => {
+                    ControlError::SingularTaskInertia {
+                        level: li + 1,
+                        source,
+                    }
+                }
+                e => e,
+            })?;
             if lvl.tanked {
                 let (base, c) = tanked::flow_coefficients(lvl)?;
                 base_sum += base;

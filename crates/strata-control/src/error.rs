@@ -55,6 +55,19 @@ pub enum ControlError {
     /// A damping ratio needs the level's task inertia, which the decoupling did not form.
     #[error("decoupling: the task inertia of a level with a damping ratio was not formed")]
     MissingTaskInertia,
+    /// A level with a damping ratio whose task inertia `J M⁻¹ Jᵀ` is singular at this
+    /// state: the modal design `D = 2ζ (Λ # K)` is undefined there.
+    #[error(
+        "level {level}: a damping ratio needs the task's inertia, but J M⁻¹ Jᵀ is singular at \
+         this state (the task Jacobian lacks full row rank); give the level a damping matrix \
+         or start away from the singular configuration ({source})"
+    )]
+    SingularTaskInertia {
+        /// The level (1-based).
+        level: usize,
+        /// The design's failure.
+        source: strata_linalg::LinalgError,
+    },
     /// A linear-algebra kernel failed in the step.
     #[error("linear algebra: {0}")]
     Linalg(#[from] strata_linalg::LinalgError),

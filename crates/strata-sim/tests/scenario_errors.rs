@@ -197,7 +197,7 @@ fn bad_tanks() {
     expect(
         "tank = { initial = 0.378, max = 0.378, min = 0.038 }",
         "tank = { initial = 0.378, max = 0.378, min = 0.5 }",
-        &["levels[2].tank", "E_min = 0.5 is above E_max = 0.378"],
+        &["levels[2].tank", "E_min = 0.5 must be below E_max = 0.378"],
     );
     expect(
         "tank = { initial = 0.378, max = 0.378, min = 0.038 }",
@@ -209,7 +209,7 @@ fn bad_tanks() {
         "tank = { initial = 0.378, max = 0.378, min = -0.1 }",
         &["must be ≥ 0"],
     );
-    expect("min = 0.091", "min = 1.0", &["global_tank", "above E_max"]);
+    expect("min = 0.091", "min = 1.0", &["global_tank", "must be below E_max"]);
     expect(
         "tank = { initial = 0.378, max = 0.378, min = 0.038 }\n",
         "\n",

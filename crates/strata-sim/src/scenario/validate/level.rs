@@ -285,8 +285,9 @@ pub(super) fn frame_index(cx: &Ctx, at: &str, model: &Model, name: &str) -> Res<
     })
 }
 
-/// A target of the task's length (rotations: a proper rotation matrix, re-orthonormalised).
+/// A target of the task's length (orientations: a proper rotation matrix, re-orthonormalised).
 pub(super) fn check_target(cx: &Ctx, at: &str, kind: &TaskKind, v: &[f64]) -> Res<Vec<f64>> {
+    let rotation = matches!(kind, TaskKind::Orientation { .. });
     let len = match kind {
         TaskKind::Position { axes, .. } => axes.len(),
         TaskKind::Orientation { .. } => 9,
@@ -294,10 +295,10 @@ pub(super) fn check_target(cx: &Ctx, at: &str, kind: &TaskKind, v: &[f64]) -> Re
         TaskKind::JointSum(_) | TaskKind::Manipulability { .. } => 1,
     };
     if v.len() != len {
-        let what = if len == 9 {
-            " (a 3×3 rotation matrix)".to_string()
+        let what = if rotation {
+            " (a 3×3 rotation matrix)"
         } else {
-            String::new()
+            ""
         };
         return cx.err(
             at,
@@ -307,7 +308,7 @@ pub(super) fn check_target(cx: &Ctx, at: &str, kind: &TaskKind, v: &[f64]) -> Re
     if !finite_all(v) {
         return cx.err(at, "must be finite");
     }
-    if len == 9 {
+    if rotation {
         let r = nalgebra::Matrix3::from_row_slice(v);
         let e = (r.transpose() * r - nalgebra::Matrix3::identity())
             .abs()

@@ -68,6 +68,7 @@ pub(super) fn scenario(f: ScenarioFile, origin: &str, base: Option<&Path>) -> Re
     let mut data = Data::new(&model);
     strata_dynamics::update_kinematics(&model, &mut data, &q0, &DVector::zeros(n))
         .or_else(|e| cx.err("initial.q", e.to_string()))?;
+    robot::check_mass_matrix(&cx, &model, &mut data)?;
     let mut levels = Vec::new();
     for (li, lf) in f.levels.iter().enumerate() {
         let at = format!("levels[{}]", li + 1);
@@ -102,15 +103,14 @@ pub(super) fn scenario(f: ScenarioFile, origin: &str, base: Option<&Path>) -> Re
     };
     // Build every requested controller once: the controller's own checks (positive
     // definite gains …) then also fail here, at load time.
+    // and evaluate it at the initial state, where a law undefined there (a damping
+    // ratio on a singular task …) is reported before anything runs.
     for &kind in &s.controllers {
-        strata_control::Controller::new(s.model.clone(), s.controller_config(kind)).or_else(
-            |e| {
-                cx.err(
-                    format!("controller '{}'", controller_name(kind)),
-                    e.to_string(),
-                )
-            },
-        )?;
+        let at = format!("controller '{}'", controller_name(kind));
+        let mut c = strata_control::Controller::new(s.model.clone(), s.controller_config(kind))
+            .or_else(|e| cx.err(&at, e.to_string()))?;
+        c.evaluate(&s.q0, &s.qd0)
+            .or_else(|e| cx.err(format!("{at} at the initial state"), e.to_string()))?;
     }
     Ok(s)
 }

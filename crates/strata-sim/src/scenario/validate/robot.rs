@@ -5,7 +5,7 @@ use crate::scenario::error::Res;
 use crate::scenario::file::RobotFile;
 use nalgebra::{DVector, Vector3};
 use std::path::{Path, PathBuf};
-use strata_dynamics::{builtin, Model};
+use strata_dynamics::{builtin, Data, Model};
 
 /// The validated robot.
 pub(super) struct Robot {
@@ -99,3 +99,39 @@ pub(super) fn joint_vector(
         Some(v) => Ok(DVector::from_column_slice(v)),
     }
 }
+
+/// The mass matrix at the initial configuration must be positive definite to working
+/// precision: a joint that moves (almost) no mass makes `M` singular, and every law
+/// needs `M⁻¹`. The error names the joint the null direction belongs to most and how
+/// to lock it.
+pub(super) fn check_mass_matrix(cx: &Ctx, model: &Model, data: &mut Data) -> Res<()> {
+    strata_dynamics::crba(model, data);
+    let m = &data.mass_matrix;
+    let eig = nalgebra::SymmetricEigen::new(m.clone());
+    let (mut imin, mut lmax) = (0, 0.0f64);
+    for (i, &l) in eig.eigenvalues.iter().enumerate() {
+        lmax = lmax.max(l.abs());
+        if l < eig.eigenvalues[imin] {
+            imin = i;
+        }
+    }
+    let lmin = eig.eigenvalues[imin];
+    if lmin > MASS_MATRIX_RCOND * lmax {
+        return Ok(());
+    }
+    let v = eig.eigenvectors.column(imin);
+    let j = v.iamax();
+    let name = model.joint_names().nth(j).unwrap_or("?").to_string();
+    cx.err(
+        "robot",
+        format!(
+            "the mass matrix at the initial configuration is singular (smallest eigenvalue \
+             {lmin:.1e}, largest {lmax:.1e}; its direction is mostly joint '{name}'): that joint \
+             moves almost no mass; lock it (`locks = {{ {name} = 0.0 }}` in [robot]) or give \
+             its child link an inertia"
+        ),
+    )
+}
+
+/// Smallest eigenvalue of `M(q0)` relative to its largest that a scenario accepts.
+const MASS_MATRIX_RCOND: f64 = 1e-12;

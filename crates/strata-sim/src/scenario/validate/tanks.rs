@@ -7,7 +7,13 @@ use crate::scenario::file::TankFile;
 use crate::scenario::types::LevelDef;
 use strata_control::{ControllerKind, TankParams};
 
-/// A tank: finite energies, `0 ≤ E_min ≤ E_max`, `E_init ∈ [0, E_max]` (default `E_max`).
+/// The largest tank capacity (J) the energy audit can follow: one rounding of a tank
+/// value, `E_max · ε ≈ 2.2e-11 J` at this size, stays well below the audit's noise
+/// threshold per control period ([`crate::log::NOISE_THRESHOLD`]).
+pub const MAX_TANK_ENERGY: f64 = 1e5;
+
+/// A tank: finite energies, `0 ≤ E_min < E_max ≤` [`MAX_TANK_ENERGY`],
+/// `E_init ∈ [0, E_max]` (default `E_max`).
 pub(super) fn tank(cx: &Ctx, at: &str, t: &TankFile) -> Res<TankParams> {
     let initial = t.initial.unwrap_or(t.max);
     if ![initial, t.max, t.min].iter().all(|x| x.is_finite()) {
@@ -16,8 +22,40 @@ pub(super) fn tank(cx: &Ctx, at: &str, t: &TankFile) -> Res<TankParams> {
     if t.min < 0.0 {
         return cx.err(at, format!("E_min = {} must be ≥ 0", t.min));
     }
-    if t.min > t.max {
-        return cx.err(at, format!("E_min = {} is above E_max = {}", t.min, t.max));
+    if t.max <= 0.0 {
+        return cx.err(
+            at,
+            format!(
+                "E_max = {} holds no energy: a tank needs E_max > 0 (and E_min below it) for its \
+                 clutch to pass any energy; give the level a tank of a few joules, or run it \
+                 with the classical controller",
+                t.max
+            ),
+        );
+    }
+    if t.min >= t.max {
+        return cx.err(
+            at,
+            format!(
+                "E_min = {} must be below E_max = {}: the clutch opens below E_min, so the \
+                 tank could never be used",
+                t.min, t.max
+            ),
+        );
+    }
+    if t.max > MAX_TANK_ENERGY {
+        return cx.err(
+            at,
+            format!(
+                "E_max = {:e} J is too large for the energy audit: one rounding of the tank \
+                 value is {:.1e} J, against the audit's threshold of {:e} J per control \
+                 period, so energy the controller generates would be hidden; use at most \
+                 {MAX_TANK_ENERGY:e} J (robot tasks need a few joules)",
+                t.max,
+                t.max * f64::EPSILON,
+                crate::log::NOISE_THRESHOLD
+            ),
+        );
     }
     if initial < 0.0 || initial > t.max {
         return cx.err(
