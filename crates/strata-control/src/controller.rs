@@ -35,6 +35,7 @@ use crate::error::{invalid, ControlError, Result};
 use crate::law::level::{take_tasks, LevelState};
 use crate::law::tank::Tank;
 use crate::law::{self, add_scaled, classical, global, local, tanked};
+use crate::port::PortBooks;
 use crate::task::Task;
 use nalgebra::{DMatrix, DVector};
 use strata_dynamics::{self as dynamics, Data, Model};
@@ -69,6 +70,8 @@ pub struct Controller {
     pub(crate) initialised: bool,
     /// Evaluate every level's `J̇`, also where the decoupling does not read it.
     unused_rates: bool,
+    /// The discrete-time port guard's books (tank laws, [`Controller::step`]).
+    pub(crate) port: PortBooks,
 }
 
 impl Controller {
@@ -109,6 +112,7 @@ impl Controller {
             tasks.push(take_tasks(spec));
         }
         let dims: Vec<usize> = levels.iter().map(|l| l.x_dot.len()).collect();
+        let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()));
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
         Ok(Self {
             data: Data::new(&model),
@@ -131,6 +135,7 @@ impl Controller {
             time: 0.0,
             initialised: false,
             unused_rates: false,
+            port,
             model,
         })
     }
@@ -170,7 +175,11 @@ impl Controller {
     }
 
     /// Changes the set-point of task `task` on level `level` (both 0-based), between steps.
+    /// The potential's jump is the user's, not the controller's: the port guard settles
+    /// the next sample under the old set-points (module [`crate::port`]).
     pub fn set_target(&mut self, level: usize, task: usize, target: &[f64]) -> Result<()> {
+        self.port
+            .before_retarget(self.levels.iter().map(|l| &l.target));
         self.levels
             .get_mut(level)
             .ok_or_else(|| invalid("set_target", "no such level"))?
@@ -186,6 +195,7 @@ impl Controller {
         stiffness: &Stiffness,
     ) -> Result<()> {
         let what = format!("level {} task {} stiffness", level + 1, task + 1);
+        self.port.restart();
         self.levels
             .get_mut(level)
             .ok_or_else(|| invalid("set_stiffness", "no such level"))?
@@ -201,10 +211,11 @@ impl Controller {
             .set_damping(&what, damping)
     }
 
-    /// Forgets `x̂` and refills the tanks to their initial energy; the next evaluation
-    /// initialises `x̂_i = x_i`.
+    /// Forgets `x̂`, refills the tanks to their initial energy and clears the port's
+    /// books; the next evaluation initialises `x̂_i = x_i`. Allocates.
     pub fn reset(&mut self) {
         self.initialised = false;
+        self.port = PortBooks::new(self.model.nv(), self.levels.iter().map(|l| l.target.len()));
         for tank in self.tanks_mut() {
             tank.reset();
         }
@@ -234,11 +245,30 @@ impl Controller {
             .chain(self.global.as_mut())
     }
 
-    /// One control cycle: evaluates the law at `(q, q̇)`, then advances `x̂` and the
-    /// tanks by one period with the flows just computed (explicit Euler; the tank energy
-    /// stays in `[0, E_max]`).
+    /// One control cycle, as a robot runs it: [`Controller::sample`] then
+    /// [`Controller::advance`]. Returns the torque to hold until the next sample.
     pub fn step(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
+        self.sample(q, qd)?;
+        self.advance();
+        Ok(&self.tau)
+    }
+
+    /// The first half of [`Controller::step`]: evaluates the law at the measured
+    /// `(q, q̇)` and, for the tank laws, settles the port of the last sample — the energy
+    /// the held torque delivered, `τ_kᵀ (q_{k+1} − q_k)` less the change of the model's
+    /// gravity potential, against the change of the controller's storage; an excess is
+    /// paid from the tanks (module [`crate::port`]). [`Controller::report`] then shows this
+    /// sample's state.
+    pub fn sample(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
         self.evaluate(q, qd)?;
+        self.settle_port(q, qd)?;
+        Ok(&self.tau)
+    }
+
+    /// The second half of [`Controller::step`]: advances `x̂` and the tanks by one period
+    /// with the flows of the last [`Controller::sample`] (explicit Euler; the tank energy
+    /// stays in `[0, E_max]`).
+    pub fn advance(&mut self) {
         self.count_switches();
         let h = self.period;
         for lvl in self.levels.iter_mut().filter(|l| l.tanked) {
@@ -251,7 +281,6 @@ impl Controller {
             g.advance(h);
         }
         self.time += h;
-        Ok(&self.tau)
     }
 
     pub(crate) fn count_switches(&mut self) {
@@ -356,7 +385,7 @@ impl Controller {
     /// (which needs every tank level's flow coefficients for the global tank), then the
     /// forces, tank flows and valves; the torque from the projected forces, `τ_μ` and
     /// the residual damping.
-    fn evaluate_law(&mut self, qd: &DVector<f64>) -> Result<()> {
+    pub(crate) fn evaluate_law(&mut self, qd: &DVector<f64>) -> Result<()> {
         let h = self.period;
         let (mut base_sum, mut c_sum) = (0.0, 0.0);
         for (li, (lvl, hl)) in self

@@ -12,6 +12,7 @@
 //! | `law` | the classical, local-tank and global-tank laws, level by level |
 //! | [`controller`] | [`Controller`]: builds, evaluates and steps |
 //! | [`continuous`] | the controller as a continuous-time system, for simulators |
+//! | [`port`] | passivity in discrete time at the controller's port (sampled operation) |
 //! | [`report`] | the energy report and the diagnostics view |
 //! | [`presets`] | the paper's hierarchies |
 //!
@@ -26,6 +27,7 @@ pub mod decoupling;
 pub mod error;
 pub mod geometry;
 mod law;
+pub mod port;
 pub mod presets;
 pub mod report;
 pub mod task;

@@ -69,6 +69,18 @@ impl<'a> EnergyReport<'a> {
         self.potential() + self.tank_energy()
     }
 
+    /// Energy the port guard has paid from the tanks so far (J; tank laws, sampled
+    /// operation, module [`crate::port`]).
+    pub fn port_paid(&self) -> f64 {
+        self.ctrl.port.paid
+    }
+
+    /// Energy generated at the port that the tanks could not pay so far (J; 0 when
+    /// discrete-time passivity held at every sample).
+    pub fn port_deficit(&self) -> f64 {
+        self.ctrl.port.deficit
+    }
+
     /// The torque `τ`.
     pub fn torque(&self) -> &'a DVector<f64> {
         &self.ctrl.tau

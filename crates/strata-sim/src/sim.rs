@@ -346,8 +346,6 @@ impl Loop<'_, '_> {
         let (n, h, substeps) = (sc.model.nv(), sc.step(), sc.substeps);
         let periods = sc.control_steps();
         let dt = 1.0 / sc.control_rate;
-        let tl = TankLayout::new(&ctrl);
-        let mut pre = vec![0.0; ctrl.state_len()];
         let len = 2 * n + 1;
         let mut z = vec![0.0; len];
         z[..n].copy_from_slice(q.as_slice());
@@ -364,14 +362,15 @@ impl Loop<'_, '_> {
             let t = period as f64 * dt;
             sys.set_joints(&z);
             self.books.setpoint_work += self.setpoints(t, dt, &mut ctrl, &sys.q, &sys.qd)?;
-            // Before `step` advances x̂ and the tanks: the tank energies of this state.
-            ctrl.write_state(&mut pre).map_err(control_at(t))?;
+            // The sample (with the port of the last one settled) is recorded before
+            // `advance` moves x̂ and the tanks on.
             sys.tau
-                .copy_from(ctrl.step(&sys.q, &sys.qd).map_err(control_at(t))?);
+                .copy_from(ctrl.sample(&sys.q, &sys.qd).map_err(control_at(t))?);
             sys.plant.load(t, &sys.q, &sys.qd)?;
             self.books.ext_work = z[2 * n];
             let sample = plant_sample(&sys, t);
-            self.record(&ctrl, sample, Some((&tl, &pre)), Some(period))?;
+            self.record(&ctrl, sample, None, Some(period))?;
+            ctrl.advance();
             for sub in 0..substeps {
                 let ts = t + sub as f64 * h;
                 rk.step(&mut sys, ts, h, &mut z)?;

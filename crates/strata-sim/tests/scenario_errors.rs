@@ -209,7 +209,11 @@ fn bad_tanks() {
         "tank = { initial = 0.378, max = 0.378, min = -0.1 }",
         &["must be ≥ 0"],
     );
-    expect("min = 0.091", "min = 1.0", &["global_tank", "must be below E_max"]);
+    expect(
+        "min = 0.091",
+        "min = 1.0",
+        &["global_tank", "must be below E_max"],
+    );
     expect(
         "tank = { initial = 0.378, max = 0.378, min = 0.038 }\n",
         "\n",

@@ -1,0 +1,160 @@
+//! Passivity in discrete time at the controller's port (the tank laws in sampled
+//! operation, [`Controller::step`]).
+//!
+//! A robot holds `τ_k` over a sample (zero-order hold), so the energy the controller
+//! delivers from `t_k` to `t_{k+1}` is exactly `τ_kᵀ (q_{k+1} − q_k)` — with any plant,
+//! contact, friction or model error. The port is taken at `τ_k − g(q_k)`: gravity
+//! compensation belongs to the model's conservative field, and what holding it over a
+//! sample leaks, `g(q_k)ᵀ Δq − ΔU_g`, is the controller's to pay. So the energy delivered
+//! is `ΔW_k = τ_kᵀ Δq − (U_g(q_{k+1}) − U_g(q_k))` (`U_g` the model's gravity potential).
+//!
+//! The controller's storage `S_c = Σ V_i + Σ E_i (+ E_g)` must satisfy
+//! `S_c(k+1) − S_c(k) ≤ −ΔW_k` (`docs/theory.md#passivity-in-discrete-time`). At each
+//! sample the controller knows `S_c(k+1)` (its potentials at the measured `q_{k+1}` and its
+//! advanced `x̂`, and its tanks), and `ΔW_k` from `q_{k+1}`, its own `τ_k` and `q_k`. The
+//! excess `m_k = S_c(k+1) − S_c(k) + ΔW_k` — what sampling, rank changes and level 1's
+//! missing tank generated — is paid from the tanks after the fact (the global tank, or the
+//! local tanks from the lowest priority up), and the law is evaluated again with the
+//! tanks as paid, so the clutch and the empty-tank bound see them. A negative `m_k`
+//! (energy dissipated beyond what was delivered) is not credited. What the tanks cannot
+//! pay is booked as the port deficit ([`crate::EnergyReport::port_deficit`]).
+//!
+//! A change of set-point between samples changes `S_c` by the user's decision, not by the
+//! controller: the sample after it is settled with the storage under the set-points the
+//! last torque was computed for. A change of stiffness restarts the accounting at the
+//! next sample.
+
+use crate::config::ControllerKind;
+use crate::controller::Controller;
+use crate::error::Result;
+use nalgebra::DVector;
+use strata_dynamics as dynamics;
+
+/// The port's books between samples.
+#[derive(Clone, Debug)]
+pub(crate) struct PortBooks {
+    /// `q_k` and `τ_k` of the last sample.
+    q: DVector<f64>,
+    tau: DVector<f64>,
+    /// `S_c(k)` and `U_g(q_k)`.
+    storage: f64,
+    gravity_potential: f64,
+    /// Whether the books hold a previous sample.
+    valid: bool,
+    /// The set-points of the last sample, per level, while a change is pending.
+    old_targets: Vec<DVector<f64>>,
+    retargeted: bool,
+    /// Energy paid from the tanks so far (J).
+    pub(crate) paid: f64,
+    /// Excess the tanks could not pay so far (J).
+    pub(crate) deficit: f64,
+}
+
+impl PortBooks {
+    /// Books for `n` joints and levels whose set-points have the given lengths.
+    pub(crate) fn new(n: usize, target_lens: impl Iterator<Item = usize>) -> Self {
+        Self {
+            old_targets: target_lens.map(DVector::zeros).collect(),
+            retargeted: false,
+            q: DVector::zeros(n),
+            tau: DVector::zeros(n),
+            storage: 0.0,
+            gravity_potential: 0.0,
+            valid: false,
+            paid: 0.0,
+            deficit: 0.0,
+        }
+    }
+
+    /// The next sample starts a new accounting.
+    pub(crate) fn restart(&mut self) {
+        self.valid = false;
+    }
+
+    /// Keeps the set-points the last torque was computed for, before the first change
+    /// since that sample.
+    pub(crate) fn before_retarget<'a>(&mut self, targets: impl Iterator<Item = &'a DVector<f64>>) {
+        if !self.retargeted {
+            for (old, t) in self.old_targets.iter_mut().zip(targets) {
+                old.copy_from(t);
+            }
+            self.retargeted = true;
+        }
+    }
+}
+
+impl Controller {
+    /// After [`Controller::evaluate`] at sample `k + 1`: pays the excess of the last
+    /// sample from the tanks (and evaluates the law again if it did), then opens the books
+    /// for the next sample. Only the tank laws have a port guard.
+    pub(crate) fn settle_port(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<()> {
+        if self.kind == ControllerKind::Classical {
+            return Ok(());
+        }
+        let ug = dynamics::potential_energy(&self.model, &self.data);
+        if self.port.valid {
+            let delivered: f64 = self
+                .port
+                .tau
+                .iter()
+                .zip(q.iter().zip(self.port.q.iter()))
+                .map(|(t, (a, b))| t * (a - b))
+                .sum::<f64>()
+                - (ug - self.port.gravity_potential);
+            let excess = self.storage_under_last_targets(qd)? - self.port.storage + delivered;
+            if excess > 0.0 {
+                let unpaid = self.pay_from_tanks(excess);
+                self.port.paid += excess - unpaid;
+                self.port.deficit += unpaid;
+                if unpaid < excess {
+                    self.evaluate_law(qd)?;
+                }
+            }
+        }
+        self.port.q.copy_from(q);
+        self.port.tau.copy_from(&self.tau);
+        self.port.storage = self.report().storage();
+        self.port.gravity_potential = ug;
+        self.port.valid = true;
+        self.port.retargeted = false;
+        Ok(())
+    }
+
+    /// `S_c(k+1)` under the set-points of sample `k`: after a set-point change the law is
+    /// evaluated once with the old ones (swapped in and back), so the potential's jump is
+    /// not taken for generated energy.
+    fn storage_under_last_targets(&mut self, qd: &DVector<f64>) -> Result<f64> {
+        if !self.port.retargeted {
+            return Ok(self.report().storage());
+        }
+        self.swap_targets();
+        let old = self.evaluate_law(qd).map(|_| self.report().storage());
+        self.swap_targets();
+        self.evaluate_law(qd)?;
+        old
+    }
+
+    fn swap_targets(&mut self) {
+        for (lvl, old) in self.levels.iter_mut().zip(&mut self.port.old_targets) {
+            std::mem::swap(&mut lvl.target, old);
+        }
+    }
+
+    /// Takes `amount` from the tanks: the global tank, or the local tanks from the lowest
+    /// priority level up. Returns what they could not pay.
+    fn pay_from_tanks(&mut self, mut amount: f64) -> f64 {
+        let tanks = self
+            .global
+            .iter_mut()
+            .chain(self.levels.iter_mut().rev().filter_map(|l| l.tank.as_mut()));
+        for tank in tanks {
+            let take = tank.energy.min(amount).max(0.0);
+            tank.energy -= take;
+            amount -= take;
+            if amount <= 0.0 {
+                return 0.0;
+            }
+        }
+        amount
+    }
+}
