@@ -377,6 +377,8 @@ impl Recorder {
             min_global_tank: self.min_global.is_finite().then_some(self.min_global),
             global_beta_switches: cio::global(ctrl).beta_switches,
             residual_level: cio::has_residual_level(ctrl),
+            port_paid: ctrl.report().port_paid(),
+            port_deficit: ctrl.report().port_deficit(),
             integrator_energy_error: None,
             levels,
         };

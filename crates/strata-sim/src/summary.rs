@@ -112,6 +112,12 @@ pub struct Summary {
     pub global_beta_switches: u64,
     /// Whether a residual (damping-only) level was added.
     pub residual_level: bool,
+    /// Sampled mode, tank laws: energy the port guard paid from the tanks (J; the excess
+    /// of the storage change over the energy the held torque delivered).
+    pub port_paid: f64,
+    /// Sampled mode, tank laws: generated energy the tanks could not pay (J; 0 when
+    /// discrete-time passivity held at every sample).
+    pub port_deficit: f64,
     /// The integrator's energy error on the unforced robot (filled by the caller).
     pub integrator_energy_error: Option<IntegratorCheck>,
     /// Per level.
