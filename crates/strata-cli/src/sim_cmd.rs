@@ -159,7 +159,15 @@ fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result
         );
     }
     let _ = writeln!(o, "  report: {}", out.join("report.md").display());
-    Ok(())
+    if st.failures.is_empty() {
+        return Ok(());
+    }
+    let failed: Vec<String> = st.failures.iter().map(|e| e.to_string()).collect();
+    Err(format!(
+        "{} run(s) failed (the others are written above):\n  {}",
+        failed.len(),
+        failed.join("\n  ")
+    ))
 }
 
 /// `strata run`.

@@ -84,3 +84,32 @@ fn a_failed_study_names_the_run() {
         "{msg}"
     );
 }
+
+/// One controller diverging does not discard the others: the study keeps the runs that
+/// finished and lists the failure.
+#[test]
+fn a_study_keeps_the_runs_that_finished() {
+    // The paper's robot from the stretched, singular configuration.
+    let sc = paper_sim_with(&[
+        ("duration", "duration = 0.5"),
+        ("q = ", "q = [0.4, 0.0, 0.0, 0.0, 0.0, 0.0]"),
+    ]);
+    let opts = StudyOptions {
+        kinds: vec![ControllerKind::Classical, ControllerKind::LocalTanks],
+        mode: Mode::Continuous,
+        compare_modes: false,
+        decoupling: false,
+        sampled_rates: Vec::new(),
+        threads: 1,
+    };
+    let st = run_study(&sc, &opts, &mut |_, _| {}).unwrap();
+    let kinds: Vec<ControllerKind> = st.runs.iter().map(|r| r.kind).collect();
+    assert_eq!(kinds, vec![ControllerKind::LocalTanks]);
+    assert_eq!(st.failures.len(), 1);
+    let msg = st.failures[0].to_string();
+    assert!(
+        msg.starts_with("controller classical, continuous mode at 1000 Hz: diverged at t = "),
+        "{msg}"
+    );
+    assert!(strata_sim::study::report(&st).contains("Runs that failed"));
+}

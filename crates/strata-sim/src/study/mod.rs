@@ -70,6 +70,8 @@ pub struct Study {
     pub integrator: IntegratorCheck,
     /// Decoupling checks (if asked for).
     pub decoupling: Vec<DecouplingCheck>,
+    /// The runs that failed, each with its error (the others are in the study).
+    pub failures: Vec<SimError>,
 }
 
 /// One independent simulation of a study.
@@ -84,7 +86,7 @@ fn run_jobs(
     jobs: &[Job],
     threads: usize,
     progress: &mut (dyn FnMut(&str, f64) + Send),
-) -> Result<Vec<Run>, SimError> {
+) -> Vec<Result<Run, SimError>> {
     let threads = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -133,6 +135,23 @@ fn run_jobs(
         .collect()
 }
 
+/// The next `count` results: the runs that finished, and the errors of those that did
+/// not into `failures`.
+fn take_runs(
+    done: &mut impl Iterator<Item = Result<Run, SimError>>,
+    count: usize,
+    failures: &mut Vec<SimError>,
+) -> Vec<Run> {
+    let mut runs = Vec::new();
+    for r in done.take(count) {
+        match r {
+            Ok(run) => runs.push(run),
+            Err(e) => failures.push(e),
+        }
+    }
+    runs
+}
+
 /// Runs a study. `progress(label, fraction)` reports each run. The independent runs (main,
 /// other mode, sampled rates) run in parallel ([`StudyOptions::threads`]).
 pub fn run_study(
@@ -175,19 +194,24 @@ pub fn run_study(
             });
         }
     }
-    let mut done = run_jobs(&jobs, opts.threads, progress)?.into_iter();
+    let mut done = run_jobs(&jobs, opts.threads, progress).into_iter();
     let nk = opts.kinds.len();
-    let mut runs: Vec<Run> = done.by_ref().take(nk).collect();
+    let mut failures = Vec::new();
+    let mut runs = take_runs(&mut done, nk, &mut failures);
+    if runs.is_empty() && !failures.is_empty() {
+        // Nothing to report: the first failure is the study's.
+        return Err(failures.swap_remove(0));
+    }
     for r in &mut runs {
         r.summary.integrator_energy_error = None;
     }
     let mut other_mode: Vec<Run> = Vec::new();
     if opts.compare_modes {
-        other_mode = done.by_ref().take(nk).collect();
+        other_mode = take_runs(&mut done, nk, &mut failures);
     }
     let mut sampled_rates = Vec::new();
     for &rate in &opts.sampled_rates {
-        sampled_rates.push((rate, done.by_ref().take(nk).collect::<Vec<_>>()));
+        sampled_rates.push((rate, take_runs(&mut done, nk, &mut failures)));
     }
     // Integrator check at the initial storage of the scenario (at least 1 J).
     let e_ref = runs
@@ -213,6 +237,7 @@ pub fn run_study(
         sampled_rates,
         integrator,
         decoupling: checks,
+        failures,
     })
 }
 

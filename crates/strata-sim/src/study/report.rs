@@ -82,6 +82,13 @@ fn summary_table(s: &mut String, study: &Study) {
     let sc = &study.scenario;
     let r = sc.levels.len();
     let _ = writeln!(s, "## Summary\n");
+    if !study.failures.is_empty() {
+        let _ = writeln!(s, "Runs that failed (not in the tables below):\n");
+        for e in &study.failures {
+            let _ = writeln!(s, "- {e}");
+        }
+        let _ = writeln!(s);
+    }
     let mut head = "| controller | energy generated [J] | max energy increase [J] | active intervals | clamp +/− [J] |".to_string();
     let mut sep = "|---|---|---|---|---|".to_string();
     for i in 1..=r {
