@@ -148,9 +148,15 @@ fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result
             .iter()
             .map(|l| format!("{:.1e}", l.final_error))
             .collect();
+        // Sampled tank laws: what the port guard could not pay from the tanks.
+        let port = if r.mode == Mode::Sampled && r.kind != ControllerKind::Classical {
+            format!(", port deficit {:.3e} J", m.port_deficit)
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             o,
-            "  {:<9} energy generated {:.3e} J, max increase {:.3e} J, final errors [{}], {:.2} s",
+            "  {:<9} energy generated {:.3e} J, max increase {:.3e} J{port}, final errors [{}], {:.2} s",
             controller_name(r.kind),
             m.energy_generated,
             m.max_energy_increase,
