@@ -122,3 +122,46 @@ fn an_unknown_paper_checks_value_is_a_parse_error() {
         "{msg}"
     );
 }
+
+/// Every Markdown table of the report has as many cells in each row as in its header
+/// (no stray `|` inside a cell), also the comparison with the other mode.
+#[test]
+fn report_tables_are_well_formed() {
+    let text = EMBEDDED
+        .iter()
+        .find(|(n, _)| *n == "paper-sim")
+        .map(|(_, t)| *t)
+        .unwrap()
+        .replace("duration = 10.0", "duration = 0.3");
+    let sc = Scenario::from_toml_str(&text, "paper-sim.toml", None).unwrap();
+    let opts = StudyOptions {
+        kinds: vec![ControllerKind::Classical, ControllerKind::LocalTanks],
+        mode: Mode::Continuous,
+        compare_modes: true,
+        decoupling: false,
+        sampled_rates: Vec::new(),
+        threads: 1,
+    };
+    let st = run_study(&sc, &opts, &mut |_, _| {}).unwrap();
+    let rep = report(&st);
+    let mut header_cells: Option<usize> = None;
+    let mut tables = 0;
+    for line in rep.lines() {
+        if !line.starts_with('|') {
+            header_cells = None;
+            continue;
+        }
+        let cells = line.matches('|').count();
+        match header_cells {
+            None => {
+                header_cells = Some(cells);
+                tables += 1;
+            }
+            Some(h) => assert_eq!(
+                cells, h,
+                "row with {cells} pipes under a header of {h}: {line}"
+            ),
+        }
+    }
+    assert!(tables >= 3, "{tables} tables in:\n{rep}");
+}

@@ -232,14 +232,16 @@ fn other_mode(s: &mut String, study: &Study) {
         let _ = writeln!(
             s,
             "Sampled mode: the controller runs at {} Hz with zero-order-hold torque and advances x̂ and E by explicit Euler; \
-             the plant is integrated with RK4. Its energy rise is the cost of sampling.\n",
+             the plant is integrated with RK4. The tank laws settle every sample at their port, paying from the tanks what \
+             sampling generated; an energy rise that remains is their port deficit (in `summary.json`) plus the plant's \
+             integration error.\n",
             sc.control_rate
         );
         let mut head =
             "| controller | max energy increase [J] | energy generated [J] |".to_string();
         let mut sep = "|---|---|---|".to_string();
         for i in 1..=r {
-            let _ = write!(head, " max |Δerror| L{i} |");
+            let _ = write!(head, " max ‖Δerror‖ L{i} |");
             sep.push_str("---|");
         }
         let _ = writeln!(s, "{head} wall time [s] |\n{sep}---|");
