@@ -120,7 +120,8 @@ fn to_vector(what: &str, k: usize, v: Option<&Vec<f64>>, n: usize) -> Result<DVe
         None => Ok(DVector::zeros(n)),
         Some(v) if v.len() == n => Ok(DVector::from_column_slice(v)),
         Some(v) => Err(format!(
-            "state {k}: '{what}' has {} entries, the robot has {n} joints (see --list-joints)",
+            "state {}: '{what}' has {} entries, the robot has {n} joints (see --list-joints)",
+            k + 1,
             v.len()
         )),
     }
@@ -212,7 +213,7 @@ pub fn run(args: &DynamicsArgs) -> Result<(), String> {
     let mut jac = Matrix6xX::zeros(n);
     let mut out_states = Vec::with_capacity(states.len());
     for (k, (q, qd, qdd)) in states.iter().enumerate() {
-        let ctx = |e: dyn_::DynamicsError| format!("state {k}: {e}");
+        let ctx = |e: dyn_::DynamicsError| format!("state {}: {e}", k + 1);
         dyn_::update_kinematics(&model, &mut data, q, qd).map_err(ctx)?;
         dyn_::crba(&model, &mut data);
         dyn_::mass_matrix_derivative(&model, &mut data);

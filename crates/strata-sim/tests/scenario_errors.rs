@@ -178,7 +178,7 @@ fn unknown_names() {
     expect(
         "controllers = [\"classical\", \"local\", \"global\"]",
         "controllers = [\"classical\", \"passive\"]",
-        &["controllers[1]", "unknown controller 'passive'"],
+        &["controllers[2]", "unknown controller 'passive'"],
     );
     expect(
         "kind = \"joints\"",

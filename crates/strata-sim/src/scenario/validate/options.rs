@@ -62,7 +62,7 @@ pub(super) fn controllers(cx: &Ctx, list: &Option<Vec<String>>) -> Res<Vec<Contr
         let c = parse_controller(s).map_or_else(
             || {
                 cx.err(
-                    format!("controllers[{k}]"),
+                    format!("controllers[{}]", k + 1),
                     format!("unknown controller '{s}' (classical, local, global)"),
                 )
             },
