@@ -206,7 +206,14 @@ pub fn run(args: &DynamicsArgs) -> Result<(), String> {
     }
     let frame_ids: Vec<usize> = frame_names
         .iter()
-        .map(|f| model.frame_index(f).map_err(|e| e.to_string()))
+        .map(|f| {
+            model.frame_index(f).map_err(|e| {
+                let mut names: Vec<&str> = model.frames().iter().map(|f| f.name.as_str()).collect();
+                names.sort_unstable();
+                names.dedup();
+                format!("{e} (frames: {})", names.join(", "))
+            })
+        })
         .collect::<Result<_, _>>()?;
 
     let mut data = Data::new(&model);

@@ -126,5 +126,17 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("duration"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+
+    // An unknown frame lists the robot's frames.
+    let frame = strata()
+        .args(["dynamics", "--frame", "nonexistent"])
+        .output()
+        .unwrap();
+    assert!(!frame.status.success());
+    let err = String::from_utf8_lossy(&frame.stderr);
+    assert!(
+        err.contains("unknown frame 'nonexistent' (frames: base,") && err.contains("tcp"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

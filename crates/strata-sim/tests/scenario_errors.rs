@@ -35,8 +35,11 @@ fn embedded_scenarios_load() {
     }
     assert!(matches!(
         Scenario::load("no-such-scenario"),
-        Err(ScenarioError::NotFound(_))
+        Err(ScenarioError::NotFound { ref hint, .. }) if hint.is_empty()
     ));
+    // A near miss gets the embedded name it is closest to.
+    let msg = Scenario::load("paper-simm").unwrap_err().to_string();
+    assert!(msg.contains("did you mean 'paper-sim'?"), "{msg}");
 }
 
 #[test]

@@ -31,9 +31,14 @@ pub enum ScenarioError {
     },
     /// No embedded scenario of that name and no such file.
     #[error(
-        "no scenario '{0}': not a file, and not an embedded scenario (see `strata scenarios`)"
+        "no scenario '{name}': not a file, and not an embedded scenario{hint} (see `strata scenarios`)"
     )]
-    NotFound(String),
+    NotFound {
+        /// The name or path asked for.
+        name: String,
+        /// `; did you mean '…'?` for a near embedded name, else empty.
+        hint: String,
+    },
 }
 
 /// Result of loading or validating a scenario.

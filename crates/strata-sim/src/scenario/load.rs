@@ -15,7 +15,18 @@ impl Scenario {
         if p.is_file() {
             return Self::from_file(p);
         }
-        Self::embedded(arg).unwrap_or_else(|| Err(ScenarioError::NotFound(arg.to_owned())))
+        Self::embedded(arg).unwrap_or_else(|| {
+            // The nearest embedded name, if it is a few edits away.
+            let near = EMBEDDED
+                .iter()
+                .map(|(n, _)| (strsim::levenshtein(arg, n), *n))
+                .min()
+                .filter(|(d, _)| *d <= 3);
+            Err(ScenarioError::NotFound {
+                name: arg.to_owned(),
+                hint: near.map_or(String::new(), |(_, n)| format!("; did you mean '{n}'?")),
+            })
+        })
     }
 
     /// An embedded scenario by name.
