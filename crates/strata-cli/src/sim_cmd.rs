@@ -128,6 +128,9 @@ fn kinds_of(arg: &Option<String>, sc: &Scenario) -> Vec<ControllerKind> {
 }
 
 fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result<(), String> {
+    for w in &sc.warnings {
+        eprintln!("warning: {w}");
+    }
     let mut bar = Progress::new(quiet);
     let st =
         run_study(sc, &opts, &mut |label, f| bar.update(label, f)).map_err(|e| e.to_string())?;

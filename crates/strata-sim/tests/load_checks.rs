@@ -118,3 +118,33 @@ fn tanks_of_zero_or_huge_capacity_are_rejected() {
     );
     load(&with("initial = 1e5\nmax = 1e5\nmin = 0.1"), "tree8").unwrap();
 }
+
+/// A level the higher ones leave without free directions runs, with a warning that
+/// names it and what took its directions; a hierarchy without such a level has none.
+#[test]
+fn a_level_without_free_directions_is_warned_about() {
+    assert!(load(TREE8_JOINTS, "tree8").unwrap().warnings.is_empty());
+    let text = format!(
+        "{TREE8_JOINTS}
+[[levels]]
+name = \"posture\"
+damping = 1.0
+tank = {{ initial = 1.0, max = 1.0, min = 0.1 }}
+[[levels.tasks]]
+kind = \"joints\"
+joints = \"all\"
+stiffness = 5.0
+"
+    );
+    let sc = load(&text, "tree8").unwrap();
+    assert_eq!(sc.warnings.len(), 1, "{:?}", sc.warnings);
+    let w = &sc.warnings[0];
+    assert!(
+        w.starts_with("level 2 (posture) has no free direction at the initial state"),
+        "{w}"
+    );
+    assert!(
+        w.contains("take all 9 of the robot's directions (level 1 (level1): rank 9)"),
+        "{w}"
+    );
+}

@@ -170,6 +170,9 @@ pub struct Scenario {
     pub setpoints: Vec<Setpoint>,
     /// External loads.
     pub external: Vec<ExternalLoad>,
+    /// What the scenario runs but a user should know (a level left without free
+    /// directions at the initial state …), found when it was loaded.
+    pub warnings: Vec<String>,
 }
 
 impl Scenario {

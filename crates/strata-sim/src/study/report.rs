@@ -82,6 +82,13 @@ fn summary_table(s: &mut String, study: &Study) {
     let sc = &study.scenario;
     let r = sc.levels.len();
     let _ = writeln!(s, "## Summary\n");
+    if !sc.warnings.is_empty() {
+        let _ = writeln!(s, "Warnings about the scenario:\n");
+        for w in &sc.warnings {
+            let _ = writeln!(s, "- {w}");
+        }
+        let _ = writeln!(s);
+    }
     if !study.failures.is_empty() {
         let _ = writeln!(s, "Runs that failed (not in the tables below):\n");
         for e in &study.failures {

@@ -100,7 +100,9 @@ pub(super) fn scenario(f: ScenarioFile, origin: &str, base: Option<&Path>) -> Re
         levels,
         setpoints,
         external,
+        warnings: Vec::new(),
     };
+    let mut s = s;
     // Build every requested controller once: the controller's own checks (positive
     // definite gains …) then also fail here, at load time.
     // and evaluate it at the initial state, where a law undefined there (a damping
@@ -111,6 +113,49 @@ pub(super) fn scenario(f: ScenarioFile, origin: &str, base: Option<&Path>) -> Re
             .or_else(|e| cx.err(&at, e.to_string()))?;
         c.evaluate(&s.q0, &s.qd0)
             .or_else(|e| cx.err(format!("{at} at the initial state"), e.to_string()))?;
+        if s.warnings.is_empty() {
+            s.warnings = rank_warnings(&s, c.levels().iter().map(|l| l.rank()));
+        }
     }
     Ok(s)
+}
+
+/// A warning for every level that the higher ones leave without a free direction at the
+/// initial state (rank 0): it runs, but controls nothing.
+fn rank_warnings(s: &Scenario, ranks: impl Iterator<Item = usize>) -> Vec<String> {
+    let ranks: Vec<usize> = ranks.collect();
+    let n = s.model.nv();
+    let mut out = Vec::new();
+    for (i, &r) in ranks.iter().enumerate() {
+        if r > 0 || i == 0 && n == 0 {
+            continue;
+        }
+        let used: usize = ranks[..i].iter().sum();
+        let higher: Vec<String> = ranks[..i]
+            .iter()
+            .enumerate()
+            .map(|(j, r)| format!("level {} ({}): rank {r}", j + 1, s.levels[j].name))
+            .collect();
+        out.push(format!(
+            "level {} ({}) has no free direction at the initial state: {}",
+            i + 1,
+            s.levels[i].name,
+            if i == 0 {
+                "its task Jacobian is zero there".to_string()
+            } else if used >= n {
+                format!(
+                    "the levels above take all {n} of the robot's directions ({}); it will \
+                     control nothing",
+                    higher.join(", ")
+                )
+            } else {
+                format!(
+                    "the levels above take {used} of the robot's {n} directions ({}) and this \
+                     level's task moves only in those; it will control nothing",
+                    higher.join(", ")
+                )
+            }
+        ));
+    }
+    out
 }
