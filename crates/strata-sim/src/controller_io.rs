@@ -9,7 +9,7 @@
 
 use crate::plant::RigidBodyTerms;
 use nalgebra::{DMatrixView, DVector};
-use strata_control::{Controller, ControllerKind};
+use strata_control::Controller;
 
 /// The rigid-body terms of the controller's last evaluation (the controller knows the
 /// model exactly, so at its state they are the plant's).
@@ -131,39 +131,6 @@ pub fn task_jacobians(
         .map(|l| (l.jacobian(), l.jacobian_dot()))
 }
 
-/// Where the tank energies sit in the controller's state vector (`write_state`):
-/// after `x̂` of the levels ≥ 2 (tank controllers), one local tank per level ≥ 2 (local
-/// tanks) or one global tank.
-#[derive(Clone, Debug)]
-pub struct TankLayout {
-    /// `(level, index)` of each local tank (0-based level).
-    pub local: Vec<(usize, usize)>,
-    /// Index of the global tank.
-    pub global: Option<usize>,
-}
-
-impl TankLayout {
-    /// The layout of `ctrl`'s state vector.
-    pub fn new(ctrl: &Controller) -> Self {
-        let kind = ctrl.kind();
-        let lv = ctrl.levels();
-        let mut k: usize = if kind == ControllerKind::Classical {
-            0
-        } else {
-            lv.iter().skip(1).map(|l| l.x_hat().len()).sum()
-        };
-        let mut local = Vec::new();
-        if kind == ControllerKind::LocalTanks {
-            for i in 1..lv.len() {
-                local.push((i, k));
-                k += 1;
-            }
-        }
-        let global = (kind == ControllerKind::GlobalTank).then_some(k);
-        Self { local, global }
-    }
-}
-
 /// The local-tank controller's state vector from per-level values: `x̂` of the levels
 /// ≥ 2, then their tank energies (`levels[i] = (x̂_{i+2}, E_{i+2})`).
 pub fn local_tanks_state<'a>(levels: impl Iterator<Item = (&'a [f64], f64)> + Clone) -> Vec<f64> {
@@ -180,6 +147,7 @@ mod tests {
     use super::*;
     use crate::plant::Plant;
     use crate::scenario::{Scenario, EMBEDDED};
+    use strata_control::ControllerKind;
 
     /// The continuous-mode plant, fed by the controller's rigid-body terms, agrees with
     /// the plant's own pass (kinematics, CRBA, RNEA, Cholesky) on every embedded scenario

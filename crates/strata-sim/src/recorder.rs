@@ -8,7 +8,7 @@
 //! beta_global, alpha_global, kinetic_residual`, `tau_ext_j`; then the task coordinates
 //! `x_i_k`, `xhat_i_k` and set-points `xd_i_k`.
 
-use crate::controller_io::{self as cio, TankLayout};
+use crate::controller_io as cio;
 use crate::log::{Audit, Log, NOISE_THRESHOLD};
 use crate::metrics::settling;
 use crate::scenario::{controller_name, Mode, Scenario};
@@ -172,32 +172,15 @@ impl Recorder {
     }
 
     /// Records the state of the last controller evaluation (the audits on every call, a
-    /// log row if `log_it`). `pre_state`: when the controller has already advanced its
-    /// tanks past this state (sampled mode), its state vector from before the step,
-    /// which holds the tank energies that belong to this state.
-    pub fn record(
-        &mut self,
-        ctrl: &Controller,
-        p: PlantSample,
-        books: &Books,
-        pre_state: Option<(&TankLayout, &[f64])>,
-        log_it: bool,
-    ) {
+    /// log row if `log_it`).
+    pub fn record(&mut self, ctrl: &Controller, p: PlantSample, books: &Books, log_it: bool) {
         let (t, kinetic) = (p.t, p.kinetic);
         self.last_kinetic = kinetic;
         let r = self.lay.levels;
         let g = cio::global(ctrl);
-        let mut global = g.energy;
+        let global = g.energy;
         for i in 0..r {
             self.tanks[i] = cio::level(ctrl, i).tank;
-        }
-        if let Some((tl, s)) = pre_state {
-            for &(i, k) in &tl.local {
-                self.tanks[i] = s[k];
-            }
-            if let Some(k) = tl.global {
-                global = s[k];
-            }
         }
         let mut total = kinetic + global;
         let mut level_kinetic = 0.0;

@@ -19,7 +19,7 @@
 //! RK4 (`ext_work`), so that the energy audit `total − ext_work` compares like with like.
 //! The audit runs on every control period (not only on logged rows).
 
-use crate::controller_io::{self as cio, TankLayout};
+use crate::controller_io as cio;
 use crate::error::{control_at, SimError, SimResult};
 use crate::integrator::{finite, Rk4, System};
 use crate::log::Log;
@@ -270,7 +270,7 @@ impl Loop<'_, '_> {
             qd: &sys.qd,
             tau_ext: sys.plant.tau_ext(),
         };
-        self.record(&sys.ctrl, sample, None, period)
+        self.record(&sys.ctrl, sample, period)
     }
 
     /// Feeds the recorder at control period `period` (`None`: the final row); logs
@@ -280,12 +280,11 @@ impl Loop<'_, '_> {
         &mut self,
         ctrl: &Controller,
         sample: PlantSample,
-        pre: Option<(&TankLayout, &[f64])>,
         period: Option<usize>,
     ) -> SimResult<()> {
         let (t, kinetic) = (sample.t, sample.kinetic);
         let log_it = period.is_none_or(|p| p.is_multiple_of(self.sc.log_every));
-        self.rec.record(ctrl, sample, &self.books, pre, log_it);
+        self.rec.record(ctrl, sample, &self.books, log_it);
         if let Some(p) = period.filter(|p| p.is_multiple_of(self.report_every)) {
             (self.progress)(p as f64 / self.sc.control_steps() as f64);
         }
@@ -369,7 +368,7 @@ impl Loop<'_, '_> {
             sys.plant.load(t, &sys.q, &sys.qd)?;
             self.books.ext_work = z[2 * n];
             let sample = plant_sample(&sys, t);
-            self.record(&ctrl, sample, None, Some(period))?;
+            self.record(&ctrl, sample, Some(period))?;
             ctrl.advance();
             for sub in 0..substeps {
                 let ts = t + sub as f64 * h;
@@ -385,7 +384,7 @@ impl Loop<'_, '_> {
         sys.plant.load(t, &sys.q, &sys.qd)?;
         self.books.ext_work = z[2 * n];
         let sample = plant_sample(&sys, t);
-        self.record(&ctrl, sample, None, None)?;
+        self.record(&ctrl, sample, None)?;
         Ok(ctrl)
     }
 
