@@ -3,6 +3,8 @@
 //! Closed-loop simulation of eq. (1) with Strata's hierarchical impedance controllers
 //! (classical, local tanks, global tank), in layers:
 //!
+//! - [`campaign`]: the passivity campaign (random robots and hierarchies, every law in
+//!   every mode, the tank laws' energy and port bounds checked);
 //! - [`scenario`]: scenario files (schema in `docs/scenario-format.md`), their
 //!   validation, variants (`extends`) and the embedded scenarios;
 //! - [`loads`]: external loads (joint torques, frame wrenches, walls) and `τ_ext`;
@@ -27,6 +29,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod campaign;
 pub mod checks;
 pub mod controller_io;
 pub mod error;
