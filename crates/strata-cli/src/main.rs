@@ -1,5 +1,6 @@
 //! `strata`: the command-line front end of Strata.
 
+mod campaign_cmd;
 mod dynamics_cmd;
 mod sim_cmd;
 
@@ -28,6 +29,11 @@ enum Command {
     Reproduce(sim_cmd::ReproduceArgs),
     /// List the embedded scenarios.
     Scenarios,
+    /// The passivity campaign: random robots and hierarchies, each run with the three
+    /// laws in continuous mode and sampled at 1 kHz, 200 Hz and 50 Hz; prints the errors
+    /// by kind and the worst energy and port values per law and mode with their seeds, and
+    /// fails if a tank law generated energy or broke the port inequality.
+    Campaign(campaign_cmd::CampaignArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +43,7 @@ fn main() -> ExitCode {
         Command::Run(args) => sim_cmd::run(&args),
         Command::Reproduce(args) => sim_cmd::reproduce(&args),
         Command::Scenarios => sim_cmd::scenarios(),
+        Command::Campaign(args) => campaign_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

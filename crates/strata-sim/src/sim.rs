@@ -380,7 +380,9 @@ impl Loop<'_, '_> {
         }
         let t = periods as f64 / sc.control_rate;
         sys.set_joints(&z);
-        ctrl.evaluate(&sys.q, &sys.qd).map_err(control_at(t))?;
+        // The final state is a sample like any other: the tank laws settle the last
+        // held torque's delivered energy before it is recorded.
+        ctrl.sample(&sys.q, &sys.qd).map_err(control_at(t))?;
         sys.plant.load(t, &sys.q, &sys.qd)?;
         self.books.ext_work = z[2 * n];
         let sample = plant_sample(&sys, t);

@@ -194,7 +194,7 @@ impl Gen<'_, '_> {
                 let rows = if self.rng.chance(0.5) {
                     self.rng.subset(3, 2, 3)
                 } else {
-                    self.rng.subset(6, 2, 4)
+                    self.rng.subset(6, 2, 4.min(self.joints.len()))
                 };
                 Subject::Manipulability(f, rows)
             }
@@ -441,7 +441,8 @@ pub fn hierarchy(
         levels: g.rng.int(1, 5),
         ..Default::default()
     };
-    clutch_and_global_tank(g.rng, &mut out);
+    // A single level has no local tanks to sum: the global-tank law needs its own.
+    clutch_and_global_tank(g.rng, traits.levels == 1, &mut out);
     let mut subjects: Vec<Subject> = Vec::new();
     // Per level: the set-point slots of its tasks.
     let mut slots: Vec<Vec<Option<Vec<f64>>>> = Vec::new();
@@ -511,7 +512,7 @@ fn tank(rng: &mut Rng) -> String {
     )
 }
 
-fn clutch_and_global_tank(rng: &mut Rng, out: &mut String) {
+fn clutch_and_global_tank(rng: &mut Rng, need_global: bool, out: &mut String) {
     if rng.chance(0.3) {
         let _ = writeln!(
             out,
@@ -519,7 +520,7 @@ fn clutch_and_global_tank(rng: &mut Rng, out: &mut String) {
             num(rng.range(0.01, 0.2))
         );
     }
-    if rng.chance(0.4) {
+    if need_global || rng.chance(0.4) {
         let max = rng.range(0.5, 10.0);
         let initial = if rng.chance(0.3) {
             0.0

@@ -279,7 +279,7 @@ pub fn run_case(case: &Case) -> CaseOutcome {
 }
 
 /// The worst per-sample excess of the port inequality in a sampled run's log (every
-/// period logged; the final row, an evaluation without settlement, left out):
+/// period and the final sample logged):
 /// `S_c(k+1) − S_c(k) + τ_kᵀ(q_{k+1} − q_k) − (U_g(q_{k+1}) − U_g(q_k))`, less the
 /// set-point work booked between the samples. `S_c` is `Σ (potential_i + tank_i) +
 /// tank_global`. `−∞` for a log of fewer than three rows.
@@ -307,7 +307,7 @@ pub fn port_margin(model: &Model, log: &Log) -> f64 {
     };
     let storage = |row: &[f64]| storage_cols.iter().map(|&c| row[c]).sum::<f64>();
     let mut worst = f64::NEG_INFINITY;
-    let rows = log.rows().saturating_sub(1);
+    let rows = log.rows();
     let mut prev: Option<(f64, f64)> = None;
     for k in 0..rows {
         let row = log.row(k);
