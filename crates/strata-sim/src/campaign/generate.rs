@@ -27,6 +27,8 @@ pub struct Traits {
     pub gravity: bool,
     /// A non-zero initial velocity.
     pub moving_start: bool,
+    /// The last moving link has no mass: the case is meant to fail to load.
+    pub massless_leaf: bool,
     /// The hierarchy's traits.
     pub hierarchy: HierarchyTraits,
 }
@@ -117,6 +119,7 @@ pub fn generate(seed: u64) -> Case {
             singular_start: spec.singular_start,
             gravity: spec.gravity.is_none_or(|g| g.iter().any(|x| *x != 0.0)),
             moving_start: spec.moving_start,
+            massless_leaf: spec.massless_leaf,
             hierarchy: h,
         },
     }

@@ -74,6 +74,8 @@ pub struct RobotSpec {
     pub gravity: Option<[f64; 3]>,
     /// Whether the scenario gives a non-zero initial velocity.
     pub moving_start: bool,
+    /// The last moving link has no mass (the loader rejects the mass matrix).
+    pub massless_leaf: bool,
 }
 
 impl RobotSpec {
@@ -185,8 +187,10 @@ pub fn robot(rng: &mut Rng, n: usize) -> RobotSpec {
     }
     // Rarely, a massless moving leaf: the mass matrix is singular and the loader says
     // which joint to lock.
-    if rng.chance(0.02) {
-        if let Some(l) = links.last_mut() {
+    let last = format!("l{n}");
+    let massless_leaf = rng.chance(0.02);
+    if massless_leaf {
+        if let Some(l) = links.iter_mut().find(|l| l.name == last) {
             l.inertial = None;
         }
     }
@@ -205,6 +209,7 @@ pub fn robot(rng: &mut Rng, n: usize) -> RobotSpec {
         singular_start,
         gravity,
         moving_start: !singular_start && rng.chance(0.3),
+        massless_leaf,
     }
 }
 
