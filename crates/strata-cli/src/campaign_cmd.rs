@@ -41,9 +41,13 @@ pub fn run(args: &CampaignArgs) -> Result<(), String> {
         let seed: u64 = w[0]
             .parse()
             .map_err(|_| format!("--write-case: '{}' is not a seed (an integer ≥ 0)", w[0]))?;
-        let path = write_case(&generate(seed), Path::new(&w[1]))
-            .map_err(|e| format!("{}: {e}", w[1]))?;
-        println!("wrote {} (run it with `strata run {}`)", path.display(), path.display());
+        let path =
+            write_case(&generate(seed), Path::new(&w[1])).map_err(|e| format!("{}: {e}", w[1]))?;
+        println!(
+            "wrote {} (run it with `strata run {}`)",
+            path.display(),
+            path.display()
+        );
         return Ok(());
     }
     let start = Instant::now();
@@ -95,9 +99,17 @@ fn write_out(
     );
     for o in outcomes {
         let t = &o.traits;
-        let head = format!("{},{},{},{}", o.seed, t.joints, t.hierarchy.levels, t.hierarchy.task_dims);
+        let head = format!(
+            "{},{},{},{}",
+            o.seed, t.joints, t.hierarchy.levels, t.hierarchy.task_dims
+        );
         if let Some(f) = &o.load_error {
-            let _ = writeln!(csv, "{head},,,{},,,,\"{}\"", f.kind.name(), quote(&f.message));
+            let _ = writeln!(
+                csv,
+                "{head},,,{},,,,\"{}\"",
+                f.kind.name(),
+                quote(&f.message)
+            );
         }
         for r in &o.runs {
             let (law, mode) = (controller_name(r.law), r.mode.label());

@@ -39,7 +39,10 @@ fn tank_laws_stay_passive_on_random_robots_and_hierarchies() {
         .map(|(_, v)| v)
         .sum();
     let runs = tally.loaded * LAWS.len() * MODES.len();
-    assert!(run_errors * 10 <= runs, "{run_errors} of {runs} runs failed");
+    assert!(
+        run_errors * 10 <= runs,
+        "{run_errors} of {runs} runs failed"
+    );
     // The measurements see generation where there is some: the classical law generates
     // energy on these hierarchies, and sampling it breaks the port inequality.
     let classical = |mode| &tally.cells[&(0, mode)];

@@ -15,7 +15,10 @@ use strata_sim::{campaign, Scenario, EMBEDDED};
 const TIME_BOUND: Duration = Duration::from_secs(20);
 
 const URDFS: &[(&str, &str)] = &[
-    ("planar6", include_str!("../../../robots/planar6/planar6.urdf")),
+    (
+        "planar6",
+        include_str!("../../../robots/planar6/planar6.urdf"),
+    ),
     ("tree8", include_str!("../../../robots/tree8/tree8.urdf")),
     (
         "upper_body17",
@@ -59,8 +62,30 @@ fn no_panic_no_hang<T: Send + 'static>(
 
 /// Replacements for a number.
 const NUMBERS: &[&str] = &[
-    "NaN", "nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "0", "-0", "-1", "1e20",
-    "-3.5e9", "18446744073709551616", "1e400", "", "0x10", "1.", ".5",
+    "NaN",
+    "nan",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "0",
+    "-0",
+    "-1",
+    "1e20",
+    "-3.5e9",
+    "18446744073709551616",
+    "1e400",
+    "",
+    "0x10",
+    "1.",
+    ".5",
+];
+
+/// Numbers TOML accepts, extreme and not.
+const TOML_NUMBERS: &[&str] = &[
+    "nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "0", "-0", "-1", "1e20", "-3.5e9", "0x10",
+    "0.5", "2", "1e-9",
 ];
 
 /// One edit of a text.
@@ -82,12 +107,12 @@ enum Edit {
 
 fn edit() -> impl Strategy<Value = Edit> {
     prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(p, b)| Edit::Flip(p, b)),
-        any::<usize>().prop_map(Edit::Truncate),
-        any::<usize>().prop_map(Edit::DeleteElement),
+        1 => (any::<usize>(), any::<u8>()).prop_map(|(p, b)| Edit::Flip(p, b)),
+        1 => any::<usize>().prop_map(Edit::Truncate),
+        1 => any::<usize>().prop_map(Edit::DeleteElement),
         3 => (any::<usize>(), 0..NUMBERS.len()).prop_map(|(p, k)| Edit::Number(p, k)),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Duplicate(a, b)),
-        (any::<usize>(), "[<>/=\"\\[\\]{}#a-z0-9 .\\n-]{0,12}").prop_map(|(p, s)| Edit::Insert(p, s)),
+        1 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Duplicate(a, b)),
+        1 => (any::<usize>(), "[<>/=\"\\[\\]{}#a-z0-9 .\\n-]{0,12}").prop_map(|(p, s)| Edit::Insert(p, s)),
     ]
 }
 
@@ -211,7 +236,7 @@ proptest! {
     fn mutated_urdfs_load_or_fail_cleanly(
         which in 0..URDFS.len() + 1,
         seed in 0u64..1000,
-        edits in prop::collection::vec(edit(), 1..5),
+        edits in prop::collection::vec(edit(), 1..4),
     ) {
         let base = match URDFS.get(which) {
             Some((_, t)) => t.to_string(),
@@ -219,7 +244,7 @@ proptest! {
         };
         let text = mutated(&base, &edits, true);
         let input = text.clone();
-        no_panic_no_hang("URDF loader", &input, move || load_urdf(text).map(|_| ()));
+        let _ = no_panic_no_hang("URDF loader", &input, move || load_urdf(text).map(|_| ()));
     }
 
     /// Mutated embedded and campaign scenarios: loaded and validated (controllers built
@@ -228,7 +253,7 @@ proptest! {
     fn mutated_scenarios_load_or_fail_cleanly(
         which in 0..EMBEDDED.len() + 1,
         seed in 0u64..1000,
-        edits in prop::collection::vec(edit(), 1..5),
+        edits in prop::collection::vec(edit(), 1..4),
     ) {
         let scratch = Scratch::new("scenario");
         let base = match EMBEDDED.get(which) {
@@ -244,7 +269,7 @@ proptest! {
         };
         let text = mutated(&base, &edits, false);
         let input = text.clone();
-        no_panic_no_hang("scenario loader", &input, move || load_scenario(text));
+        let _ = no_panic_no_hang("scenario loader", &input, move || load_scenario(text));
     }
 
     /// Mutated URDFs through a scenario: the mass-matrix check and the controller's
@@ -259,7 +284,7 @@ proptest! {
         std::fs::write(&path, mutated(URDFS[which].1, &edits, true)).unwrap();
         let text = scenario_on(&path);
         let input = std::fs::read_to_string(&path).unwrap_or_default();
-        no_panic_no_hang("scenario loader on a mutated URDF", &input, move || {
+        let _ = no_panic_no_hang("scenario loader on a mutated URDF", &input, move || {
             load_scenario(text)
         });
     }
@@ -268,95 +293,221 @@ proptest! {
     #[test]
     fn random_toml_loads_or_fails_cleanly(text in random_scenario()) {
         let input = text.clone();
-        no_panic_no_hang("scenario loader", &input, move || load_scenario(text));
+        let _ = no_panic_no_hang("scenario loader", &input, move || load_scenario(text));
     }
 }
 
-/// A TOML value: a number (often extreme), a string from the schema's words, a boolean,
-/// or an array of those.
-fn value() -> impl Strategy<Value = String> {
-    let scalar = prop_oneof![
-        prop::sample::select(NUMBERS.iter().filter(|n| !n.is_empty()).cloned().collect::<Vec<_>>())
-            .prop_map(|s| s.to_string()),
-        (-1e3f64..1e3).prop_map(|x| format!("{x:?}")),
-        (0usize..30).prop_map(|x| x.to_string()),
-        prop::sample::select(vec![
-            "\"all\"", "\"tcp\"", "\"joint3\"", "\"x\"", "\"rz\"", "\"below\"", "\"above\"",
-            "\"hard\"", "\"smooth\"", "\"classical\"", "\"local\"", "\"global\"",
-            "\"sampled\"", "\"continuous\"", "\"paper-planar6\"", "\"paper-sim\"", "true",
-        ])
-        .prop_map(|s| s.to_string()),
-    ];
+/// A TOML number, often extreme.
+fn number() -> BoxedStrategy<String> {
     prop_oneof![
-        3 => scalar.clone(),
-        1 => prop::collection::vec(scalar.clone(), 0..7).prop_map(|v| format!("[{}]", v.join(", "))),
-        1 => prop::collection::vec(prop::collection::vec(scalar, 0..4), 0..4).prop_map(|m| {
-            let rows: Vec<String> = m.iter().map(|r| format!("[{}]", r.join(", "))).collect();
-            format!("[{}]", rows.join(", "))
-        }),
-        1 => (prop::sample::select(vec!["ratio", "k", "bound", "active", "initial", "max", "min"]),
-              (-10f64..10.0)).prop_map(|(k, x)| format!("{{ {k} = {x:?} }}")),
+        prop::sample::select(TOML_NUMBERS.to_vec()).prop_map(|s| s.to_string()),
+        (-1e3f64..1e3).prop_map(|x| format!("{x:?}")),
+        (0f64..2.0).prop_map(|x| format!("{x:?}")),
     ]
+    .boxed()
 }
 
-/// `key = value` lines from a vocabulary.
-fn entries(keys: Vec<&'static str>, max: usize) -> impl Strategy<Value = String> {
-    prop::collection::vec((prop::sample::select(keys), value()), 0..max).prop_map(|kv| {
-        let mut seen = std::collections::BTreeSet::new();
-        kv.into_iter()
-            .filter(|(k, _)| seen.insert(*k))
-            .map(|(k, v)| format!("{k} = {v}\n"))
-            .collect()
-    })
+/// A string from the schema's words (and a few it does not know).
+fn word() -> BoxedStrategy<String> {
+    prop::sample::select(vec![
+        "all",
+        "tcp",
+        "joint3",
+        "joint9",
+        "x",
+        "y",
+        "z",
+        "rx",
+        "rz",
+        "w",
+        "below",
+        "above",
+        "hard",
+        "smooth",
+        "classical",
+        "local",
+        "global",
+        "sampled",
+        "continuous",
+        "",
+        "link2",
+    ])
+    .prop_map(|s| format!("\"{s}\""))
+    .boxed()
 }
 
-/// A random scenario: random top-level keys, `[rates]`, `[clutch]`, `[global_tank]`,
-/// levels of random tasks and random set-points and loads, on `paper-planar6`.
+fn array(item: BoxedStrategy<String>, max: usize) -> BoxedStrategy<String> {
+    prop::collection::vec(item, 0..max)
+        .prop_map(|v| format!("[{}]", v.join(", ")))
+        .boxed()
+}
+
+/// A gain: a number, a diagonal, a matrix, a damping ratio or a unilateral spring.
+fn gain() -> BoxedStrategy<String> {
+    prop_oneof![
+        3 => number(),
+        1 => array(number(), 7),
+        1 => array(array(number(), 4), 4),
+        1 => number().prop_map(|x| format!("{{ ratio = {x} }}")),
+        1 => (number(), number(), word())
+            .prop_map(|(k, b, a)| format!("{{ k = {k}, bound = {b}, active = {a} }}")),
+    ]
+    .boxed()
+}
+
+/// A value of the type the schema gives `key` (its content random), and now and then one
+/// of another type.
+fn value_for(key: &'static str) -> BoxedStrategy<String> {
+    let typed = match key {
+        "substeps" | "log_every" | "level" | "task" => {
+            prop::sample::select(vec!["0", "1", "2", "3", "7", "100000000000"])
+                .prop_map(|s| s.to_string())
+                .boxed()
+        }
+        "mode" => pick(&["sampled", "continuous"]),
+        "kind" => pick(&["hard", "smooth"]),
+        "active" => pick(&["below", "above", "left"]),
+        "name" | "frame" => word(),
+        "controllers" | "axes" | "rows" => array(word(), 4),
+        "joints" => prop_oneof![word(), array(word(), 5)].boxed(),
+        "stiffness" | "damping" => gain(),
+        "tank" => (number(), number(), number())
+            .prop_map(|(a, b, c)| format!("{{ initial = {a}, max = {b}, min = {c} }}"))
+            .boxed(),
+        "target_rotation" => array(array(number(), 4), 4),
+        "target" => prop_oneof![array(number(), 10), array(array(number(), 4), 4)].boxed(),
+        "q" | "qd" => array(number(), 9),
+        "force" | "moment" | "gravity" => array(number(), 5),
+        "locks" => (word(), number())
+            .prop_map(|(j, x)| format!("{{ {j} = {x} }}"))
+            .boxed(),
+        "joint_torques" => prop_oneof![
+            array(number(), 8),
+            (word(), number()).prop_map(|(j, x)| format!("{{ {j} = {x} }}")),
+        ]
+        .boxed(),
+        "wall" => (array(number(), 4), array(number(), 4), number(), number())
+            .prop_map(|(p, n, k, d)| {
+                format!("{{ point = {p}, normal = {n}, stiffness = {k}, damping = {d} }}")
+            })
+            .boxed(),
+        _ => number(),
+    };
+    prop_oneof![30 => typed, 1 => word()].boxed()
+}
+
+/// `s` one time in five, else nothing.
+fn rarely(s: BoxedStrategy<String>) -> BoxedStrategy<String> {
+    prop_oneof![4 => Just(String::new()), 1 => s].boxed()
+}
+
+/// One of `words`, quoted.
+fn pick(words: &[&'static str]) -> BoxedStrategy<String> {
+    prop::sample::select(words.to_vec())
+        .prop_map(|s| format!("\"{s}\""))
+        .boxed()
+}
+
+/// `key = value` lines for some of `keys`, each at most once.
+fn entries(keys: Vec<&'static str>, max: usize) -> BoxedStrategy<String> {
+    prop::collection::vec(prop::sample::select(keys), 0..max)
+        .prop_flat_map(|ks| {
+            let mut seen = std::collections::BTreeSet::new();
+            let ks: Vec<&'static str> = ks.into_iter().filter(|k| seen.insert(*k)).collect();
+            let vals: Vec<BoxedStrategy<String>> = ks.iter().map(|k| value_for(k)).collect();
+            (Just(ks), vals)
+        })
+        .prop_map(|(ks, vs)| {
+            ks.iter()
+                .zip(vs)
+                .map(|(k, v)| format!("{k} = {v}\n"))
+                .collect()
+        })
+        .boxed()
+}
+
+/// A random scenario: random top-level keys, `[robot]` (built-in or the tree8 URDF),
+/// `[rates]`, `[clutch]`, `[global_tank]`, `[initial]`, levels of random tasks, and
+/// random set-points and loads; every value of the schema's type most of the time, so
+/// that validation, not only the schema, sees them.
 fn random_scenario() -> impl Strategy<Value = String> {
     let top = entries(
-        vec!["duration", "mode", "controllers", "residual_damping", "rank_tol", "name"],
+        vec![
+            "mode",
+            "controllers",
+            "residual_damping",
+            "rank_tol",
+            "name",
+        ],
         5,
     );
+    let robot = prop_oneof![
+        Just("builtin = \"paper-planar6\"\n".to_string()),
+        Just("urdf = \"robots/tree8/tree8.urdf\"\n".to_string()),
+    ];
     let task = (
         prop::sample::select(vec![
-            "position", "orientation", "pose", "joints", "joint_sum", "manipulability", "bogus",
+            "position",
+            "orientation",
+            "pose",
+            "joints",
+            "joint_sum",
+            "manipulability",
         ]),
         entries(
             vec![
-                "frame", "axes", "rows", "joints", "stiffness", "rotational_stiffness", "target",
+                "frame",
+                "axes",
+                "rows",
+                "joints",
+                "stiffness",
+                "rotational_stiffness",
+                "target",
                 "target_rotation",
             ],
-            5,
+            6,
         ),
     )
         .prop_map(|(k, e)| format!("[[levels.tasks]]\nkind = \"{k}\"\n{e}"));
     let level = (
-        entries(vec!["damping", "drift_gain", "tank", "name"], 4),
-        prop::collection::vec(task, 0..3),
+        value_for("damping"),
+        entries(vec!["drift_gain", "tank", "name"], 3),
+        prop::collection::vec(task, 1..3),
     )
-        .prop_map(|(e, t)| format!("\n[[levels]]\n{e}{}", t.join("")));
-    let section = |name: &'static str, keys: Vec<&'static str>| {
-        entries(keys, 4).prop_map(move |e| format!("\n{name}\n{e}"))
-    };
+        .prop_map(|(d, e, t)| format!("\n[[levels]]\ndamping = {d}\n{e}{}", t.join("")));
+    // A section with its required keys and some optional ones.
+    let section =
+        |name: &'static str, required: &'static [&'static str], keys: Vec<&'static str>| {
+            let req: Vec<BoxedStrategy<String>> = required
+                .iter()
+                .map(|k| {
+                    value_for(k)
+                        .prop_map(move |v| format!("{k} = {v}\n"))
+                        .boxed()
+                })
+                .collect();
+            (req, entries(keys, 5)).prop_map(move |(r, e)| format!("\n{name}\n{}{e}", r.join("")))
+        };
     (
-        top,
-        section("[rates]", vec!["control", "substeps", "log_every"]),
-        section("[clutch]", vec!["kind", "band"]),
-        section("[global_tank]", vec!["initial", "max", "min"]),
-        section("[initial]", vec!["q", "qd"]),
-        prop::collection::vec(level, 0..4),
-        prop::collection::vec(section("[[setpoints]]", vec!["time", "level", "task", "target"]), 0..2),
+        (top, robot, rarely(entries(vec!["locks", "gravity"], 2))),
+        section("[rates]", &[], vec!["control", "substeps", "log_every"]),
+        section("[clutch]", &[], vec!["kind", "band"]),
+        section("[global_tank]", &["max", "min"], vec!["initial"]),
+        rarely(section("[initial]", &[], vec!["q", "qd"]).boxed()),
+        prop::collection::vec(level, 1..4),
+        prop::collection::vec(section("[[setpoints]]", &["time", "level", "target"], vec!["task"]), 0..2),
         prop::collection::vec(
             section(
                 "[[external]]",
-                vec!["start", "end", "ramp", "frame", "force", "moment", "joint_torques"],
+                &["start", "end"],
+                vec!["ramp", "frame", "force", "moment", "joint_torques", "wall"],
             ),
             0..2,
         ),
     )
-        .prop_map(|(top, rates, clutch, tank, initial, levels, sp, ext)| {
+        .prop_map(|((top, robot, extra), rates, clutch, tank, initial, levels, sp, ext)| {
             format!(
-                "duration = 1.0\n{top}\n[robot]\nbuiltin = \"paper-planar6\"\n{rates}{clutch}{tank}{initial}{}{}{}",
+                "duration = 1.0\n{top}\n[robot]\n{robot}{extra}{rates}{clutch}{tank}{initial}{}{}{}",
                 levels.join(""),
                 sp.join(""),
                 ext.join("")

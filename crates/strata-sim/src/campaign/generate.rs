@@ -2,8 +2,8 @@
 //! text) that uses it, written as a user would write them.
 
 use super::hierarchy::{hierarchy, HierarchyTraits, Kinematics};
-use super::robot::{num, robot, urdf, RobotSpec};
 use super::rng::Rng;
+use super::robot::{num, robot, urdf, RobotSpec};
 use nalgebra::DVector;
 use std::fmt::Write;
 use strata_dynamics::{Data, Model};

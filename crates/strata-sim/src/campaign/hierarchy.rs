@@ -11,8 +11,8 @@
 //! repeats another of the same level), a manipulability task or a singular start make it
 //! constant.
 
-use super::robot::{num, JointType, RobotSpec};
 use super::rng::Rng;
+use super::robot::{num, JointType, RobotSpec};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Rotation3, Unit, Vector3};
 use std::fmt::Write;
 use strata_dynamics::{Data, Model, ReferenceFrame};
@@ -245,7 +245,11 @@ impl Gen<'_, '_> {
         let rows = axes.iter().map(|&a| row(&j, a)).collect();
         let dims = vec![Dim::Translation; axes.len()];
         if axes.len() == 1 && self.rng.chance(0.2) {
-            let active = if self.rng.chance(0.5) { "below" } else { "above" };
+            let active = if self.rng.chance(0.5) {
+                "below"
+            } else {
+                "above"
+            };
             let bound = x0[0] + self.rng.range(-0.03, 0.03);
             let _ = writeln!(
                 text,
@@ -257,10 +261,7 @@ impl Gen<'_, '_> {
         }
         let _ = writeln!(text, "stiffness = {}", self.gain(axes.len(), 10.0, 100.0));
         let target = if self.rng.chance(0.7) {
-            let t: Vec<f64> = x0
-                .iter()
-                .map(|x| x + self.rng.range(-0.06, 0.06))
-                .collect();
+            let t: Vec<f64> = x0.iter().map(|x| x + self.rng.range(-0.06, 0.06)).collect();
             let _ = writeln!(text, "target = {}", list(&t));
             t
         } else {
@@ -314,7 +315,11 @@ impl Gen<'_, '_> {
         let all = js.len() == self.joints.len() && self.rng.chance(0.5);
         let dims: Vec<Dim> = js.iter().map(|j| self.dim_of_joint(j)).collect();
         let k: Vec<f64> = dims.iter().map(|d| self.joint_gain(*d)).collect();
-        let sel = if all { "\"all\"".to_string() } else { names(js) };
+        let sel = if all {
+            "\"all\"".to_string()
+        } else {
+            names(js)
+        };
         let _ = writeln!(
             text,
             "kind = \"joints\"\njoints = {sel}\nstiffness = {}",
@@ -452,8 +457,8 @@ pub fn hierarchy(
         let mut dependent_here = false;
         let level_start = subjects.len();
         for _ in 0..count {
-            let repeat = (!subjects.is_empty() && g.rng.chance(0.12))
-                .then(|| g.rng.below(subjects.len()));
+            let repeat =
+                (!subjects.is_empty() && g.rng.chance(0.12)).then(|| g.rng.below(subjects.len()));
             if let Some(k) = repeat {
                 traits.dependent = true;
                 dependent_here |= k >= level_start;
@@ -471,7 +476,11 @@ pub fn hierarchy(
             && well_conditioned(&rows, kin.model.nv());
         let _ = writeln!(out, "\n[[levels]]\nname = \"level{}\"", li + 1);
         if ratio_ok && g.rng.chance(0.7) {
-            let _ = writeln!(out, "damping = {{ ratio = {} }}", num(g.rng.range(0.5, 1.0)));
+            let _ = writeln!(
+                out,
+                "damping = {{ ratio = {} }}",
+                num(g.rng.range(0.5, 1.0))
+            );
         } else {
             let d: Vec<f64> = dims.iter().map(|d| g.damping(*d)).collect();
             let _ = writeln!(out, "damping = {}", list(&d));
@@ -557,9 +566,7 @@ fn setpoints(
         return 0;
     }
     let count = rng.int(1, 2);
-    let mut times: Vec<f64> = (0..count)
-        .map(|_| rng.range(0.1, 0.7) * duration)
-        .collect();
+    let mut times: Vec<f64> = (0..count).map(|_| rng.range(0.1, 0.7) * duration).collect();
     times.sort_by(f64::total_cmp);
     for t in times {
         let (l, k, x) = candidates[rng.below(candidates.len())];

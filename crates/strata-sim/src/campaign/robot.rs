@@ -140,7 +140,11 @@ pub fn robot(rng: &mut Rng, n: usize) -> RobotSpec {
             } else {
                 [0.0; 3]
             };
-            ([d[0] * length, d[1] * length, d[2] * length], rpy, axis(rng))
+            (
+                [d[0] * length, d[1] * length, d[2] * length],
+                rpy,
+                axis(rng),
+            )
         };
         let (q0, qd0) = match kind {
             _ if singular_start => (0.0, 0.0),

@@ -286,7 +286,9 @@ pub fn run_case(case: &Case) -> CaseOutcome {
 pub fn port_margin(model: &Model, log: &Log) -> f64 {
     let n = model.nv();
     let col = |name: &str| log.index(name);
-    let levels = (1..).take_while(|i| col(&format!("potential_{i}")).is_some()).count();
+    let levels = (1..)
+        .take_while(|i| col(&format!("potential_{i}")).is_some())
+        .count();
     let storage_cols: Vec<usize> = (1..=levels)
         .flat_map(|i| [format!("potential_{i}"), format!("tank_{i}")])
         .chain(["tank_global".to_string()])

@@ -227,7 +227,10 @@ impl Tally {
                     *self.errors.entry(f.kind).or_default() += 1;
                 }
             }
-            if violations.iter().any(|v| v.law == r.law && v.mode == r.mode) {
+            if violations
+                .iter()
+                .any(|v| v.law == r.law && v.mode == r.mode)
+            {
                 cell.violating += 1;
             }
         }
@@ -248,7 +251,11 @@ impl Tally {
             LAWS.len(),
             MODES.len()
         );
-        let traits: Vec<String> = self.traits.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let traits: Vec<String> = self
+            .traits
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
         let _ = writeln!(s, "cases with: {}", traits.join(", "));
         let _ = writeln!(s, "\nerrors by kind:");
         if self.errors.is_empty() {
