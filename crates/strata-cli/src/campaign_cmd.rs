@@ -56,7 +56,7 @@ pub fn run(args: &CampaignArgs) -> Result<(), String> {
     let progress = move |done: usize, total: usize| {
         if tty {
             eprint!("\r{done}/{total} cases");
-        } else if !quiet && total >= 10 && done % (total / 10) == 0 {
+        } else if !quiet && total >= 10 && done.is_multiple_of(total / 10) {
             eprintln!("{done}/{total} cases");
         }
     };

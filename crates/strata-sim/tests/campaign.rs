@@ -48,10 +48,10 @@ fn tank_laws_stay_passive_on_random_robots_and_hierarchies() {
     let classical = |mode| &tally.cells[&(0, mode)];
     assert!(classical(CaseMode::Continuous).energy.value > 1e-3);
     assert!(classical(CaseMode::Sampled(50)).margin.value > 1e-3);
-    let broken: Vec<String> = tally.violations.iter().map(|v| v.to_string()).collect();
+    let broken = tally.broken_runs();
     assert!(
         broken.is_empty(),
-        "the tank laws broke a bound in {} places (energy ≤ 1e-6 J, port ≤ {PORT_BOUND:.0e} J):\n{}",
+        "the tank laws broke a bound in {} runs (energy ≤ 1e-6 J, port ≤ {PORT_BOUND:.0e} J):\n{}",
         broken.len(),
         broken.join("\n")
     );

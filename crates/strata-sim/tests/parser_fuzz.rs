@@ -229,7 +229,11 @@ fn scenario_on(urdf: &Path) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+    // 300 inputs per test (`PROPTEST_CASES=N` for a longer run).
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(300),
+        ..ProptestConfig::default()
+    })]
 
     /// Mutated URDFs: parsed and compiled into a model, or an error.
     #[test]

@@ -49,13 +49,17 @@ pub struct JointSpec {
     pub qd0: f64,
 }
 
+/// Mass properties of a generated link: mass (kg), centre of mass (m), principal
+/// inertias (kg·m²) and the roll, pitch, yaw of their axes.
+pub type Inertial = (f64, [f64; 3], [f64; 3], [f64; 3]);
+
 /// One link: its name and mass properties (`None`: massless).
 #[derive(Clone, Debug)]
 pub struct LinkSpec {
     /// Link name.
     pub name: String,
     /// `(mass, centre of mass, principal inertias, inertial rpy)`.
-    pub inertial: Option<(f64, [f64; 3], [f64; 3], [f64; 3])>,
+    pub inertial: Option<Inertial>,
 }
 
 /// A generated robot.
@@ -229,7 +233,7 @@ fn axis(rng: &mut Rng) -> [f64; 3] {
 }
 
 /// Mass, centre of mass, principal inertias and their orientation of a moving link.
-fn inertial(rng: &mut Rng) -> (f64, [f64; 3], [f64; 3], [f64; 3]) {
+fn inertial(rng: &mut Rng) -> Inertial {
     let m = rng.range(0.5, 2.0);
     let c = [
         rng.range(-0.1, 0.1),

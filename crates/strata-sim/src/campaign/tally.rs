@@ -237,6 +237,27 @@ impl Tally {
         self.violations.extend(violations);
     }
 
+    /// One line per tank-law run that broke a bound, by seed: `seed S: law, mode: what
+    /// value J; …`.
+    pub fn broken_runs(&self) -> Vec<String> {
+        let mut runs: BTreeMap<(u64, usize, CaseMode), Vec<String>> = BTreeMap::new();
+        for v in &self.violations {
+            runs.entry((v.seed, law_index(v.law), v.mode))
+                .or_default()
+                .push(format!("{} {:.3e} J", v.broken.name(), v.value));
+        }
+        runs.into_iter()
+            .map(|((seed, law, mode), what)| {
+                format!(
+                    "seed {seed}: {}, {}: {}",
+                    controller_name(LAWS[law]),
+                    mode.label(),
+                    what.join("; ")
+                )
+            })
+            .collect()
+    }
+
     /// The table: counts, errors by kind, the worst energy, deficit and port excess per
     /// law and mode (each with its seed), and the worst violating seeds.
     pub fn table(&self) -> String {
