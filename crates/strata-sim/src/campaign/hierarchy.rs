@@ -590,10 +590,13 @@ fn pushes(g: &mut Gen, duration: f64, out: &mut String) -> usize {
     }
     let count = g.rng.int(1, 2);
     for _ in 0..count {
-        let start = g.rng.range(0.05, 0.5) * duration;
-        let len = g.rng.range(0.05, 0.2);
+        // On the 1 ms grid of the plant's RK4 step: a load that switches inside a step
+        // costs the integrator (not the controller) energy accuracy.
+        let ms = |x: f64| (x * 1000.0).round() / 1000.0;
+        let start = ms(g.rng.range(0.05, 0.5) * duration);
+        let len = ms(g.rng.range(0.05, 0.2));
         let ramp = if g.rng.chance(0.5) {
-            g.rng.range(0.0, 0.5) * len
+            ms(g.rng.range(0.0, 0.5) * len)
         } else {
             0.0
         };
