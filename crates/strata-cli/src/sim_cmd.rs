@@ -151,9 +151,14 @@ fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result
             .iter()
             .map(|l| format!("{:.1e}", l.final_error))
             .collect();
-        // Sampled tank laws: what the port guard could not pay from the tanks.
+        // Sampled tank laws: what the port guard could not pay, and how far it softened.
         let port = if r.mode == Mode::Sampled && r.kind != ControllerKind::Classical {
-            format!(", port deficit {:.3e} J", m.port_deficit)
+            let soft = if m.min_port_scale < 1.0 {
+                format!(", softened to γ = {:.3}", m.min_port_scale)
+            } else {
+                String::new()
+            };
+            format!(", port deficit {:.3e} J{soft}", m.port_deficit)
         } else {
             String::new()
         };

@@ -53,6 +53,10 @@ pub struct Controller {
     residual_damping: f64,
     coupling_limit: f64,
     pub(crate) coupling_scale: f64,
+    /// The port guard's scale `γ ∈ [0, 1]` of every level's spring and damper, of `τ_μ`
+    /// and of the residual damping (1 unless the sampled port guard paid an excess from
+    /// the potentials; module [`crate::port`]).
+    pub(crate) port_scale: f64,
     /// Each level's tasks, beside its state in `levels`.
     tasks: Vec<Vec<Box<dyn Task>>>,
     pub(crate) levels: Vec<LevelState>,
@@ -112,7 +116,17 @@ impl Controller {
             tasks.push(take_tasks(spec));
         }
         let dims: Vec<usize> = levels.iter().map(|l| l.x_dot.len()).collect();
-        let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()));
+        let reserve_max = levels
+            .iter()
+            .filter_map(|l| l.tank.as_ref().map(|t| t.params.max))
+            .chain(
+                config
+                    .global_tank
+                    .filter(|_| config.kind == ControllerKind::GlobalTank)
+                    .map(|t| t.max),
+            )
+            .fold(0.0, f64::max);
+        let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()), reserve_max);
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
         Ok(Self {
             data: Data::new(&model),
@@ -122,6 +136,7 @@ impl Controller {
             residual_damping: config.residual_damping,
             coupling_limit: config.coupling_limit,
             coupling_scale: 1.0,
+            port_scale: 1.0,
             tasks,
             levels,
             hierarchy: Hierarchy::new(n, &dims, config.rank_tol),
@@ -212,10 +227,12 @@ impl Controller {
     }
 
     /// Forgets `x̂`, refills the tanks to their initial energy and clears the port's
-    /// books; the next evaluation initialises `x̂_i = x_i`. Allocates.
+    /// books (reserve empty, every scale `γ_i = 1`); the next evaluation initialises
+    /// `x̂_i = x_i`. Allocates.
     pub fn reset(&mut self) {
         self.initialised = false;
-        self.port = PortBooks::new(self.model.nv(), self.levels.iter().map(|l| l.target.len()));
+        self.port.reset();
+        self.set_port_scale(1.0);
         for tank in self.tanks_mut() {
             tank.reset();
         }
@@ -469,7 +486,11 @@ impl Controller {
                 1.0
             }
         };
-        add_scaled(&mut self.tau, self.coupling_scale, self.hierarchy.tau_mu());
+        add_scaled(
+            &mut self.tau,
+            self.coupling_scale * self.port_scale,
+            self.hierarchy.tau_mu(),
+        );
     }
 
     /// The residual level: damping of the remaining null-space motion,
@@ -500,7 +521,7 @@ impl Controller {
             MatMut::from(&mut self.res_tmp),
         )?;
         strided::gemm(
-            -self.residual_damping,
+            -self.residual_damping * self.port_scale,
             MatRef::from(&self.data.mass_matrix),
             Op::N,
             MatRef::from(&self.res_tmp),

@@ -8,16 +8,28 @@
 //! sample leaks, `g(q_k)ᵀ Δq − ΔU_g`, is the controller's to pay. So the energy delivered
 //! is `ΔW_k = τ_kᵀ Δq − (U_g(q_{k+1}) − U_g(q_k))` (`U_g` the model's gravity potential).
 //!
-//! The controller's storage `S_c = Σ V_i + Σ E_i (+ E_g)` must satisfy
+//! The controller's storage `S_c = γ Σ V_i + Σ E_i (+ E_g) + E_p` must satisfy
 //! `S_c(k+1) − S_c(k) ≤ −ΔW_k` (`docs/theory.md#passivity-in-discrete-time`). At each
 //! sample the controller knows `S_c(k+1)` (its potentials at the measured `q_{k+1}` and its
 //! advanced `x̂`, and its tanks), and `ΔW_k` from `q_{k+1}`, its own `τ_k` and `q_k`. The
-//! excess `m_k = S_c(k+1) − S_c(k) + ΔW_k` — what sampling, rank changes and level 1's
-//! missing tank generated — is paid from the tanks after the fact (the global tank, or the
-//! local tanks from the lowest priority up), and the law is evaluated again with the
-//! tanks as paid, so the clutch and the empty-tank bound see them. A negative `m_k`
-//! (energy dissipated beyond what was delivered) is not credited. What the tanks cannot
-//! pay is booked as the port deficit ([`crate::EnergyReport::port_deficit`]).
+//! excess `m_k = S_c(k+1) − S_c(k) + ΔW_k` — what holding springs, dampers and the
+//! coupling over a sample generated — is paid after the fact, in this order:
+//!
+//! 1. from the port reserve `E_p`, which holds what earlier samples dissipated beyond what
+//!    they delivered (a negative `m_k`), up to `E_p,max` (the largest `E_max` of the
+//!    controller's tanks);
+//! 2. from the tanks: the global tank, or the local tanks from the lowest priority up;
+//! 3. from the potentials: one scale `γ ∈ [0, 1]` multiplies every level's spring and
+//!    damper, `τ_μ` and the residual damping, and lowering it releases `Δγ Σ V_i`
+//!    (`V_i ≥ 0`). This suffices while any level holds potential energy, so the books do
+//!    not run dry when the held torque drives the loop unstable (gains too stiff for the
+//!    rate): the controller softens until the loop dissipates.
+//!
+//! A surplus (negative `m_k`) goes to the reserve, which first restores `γ` (raising it
+//! costs `Δγ Σ V_i`). After paying or restoring, the law is evaluated again, so the
+//! clutch, the empty-tank bound and the torque see the books as settled. What nothing
+//! could pay — all storage spent, the held gravity compensation leaking — is booked as the
+//! port deficit ([`crate::EnergyReport::port_deficit`]).
 //!
 //! A change of set-point between samples changes `S_c` by the user's decision, not by the
 //! controller: the sample after it is settled with the storage under the set-points the
@@ -46,13 +58,21 @@ pub(crate) struct PortBooks {
     retargeted: bool,
     /// Energy paid from the tanks so far (J).
     pub(crate) paid: f64,
-    /// Excess the tanks could not pay so far (J).
+    /// Excess nothing could pay so far (J).
     pub(crate) deficit: f64,
+    /// The port reserve `E_p` and its cap (J).
+    pub(crate) reserve: f64,
+    reserve_max: f64,
 }
 
 impl PortBooks {
-    /// Books for `n` joints and levels whose set-points have the given lengths.
-    pub(crate) fn new(n: usize, target_lens: impl Iterator<Item = usize>) -> Self {
+    /// Books for `n` joints, levels whose set-points have the given lengths and a reserve
+    /// of at most `reserve_max`.
+    pub(crate) fn new(
+        n: usize,
+        target_lens: impl Iterator<Item = usize>,
+        reserve_max: f64,
+    ) -> Self {
         Self {
             old_targets: target_lens.map(DVector::zeros).collect(),
             retargeted: false,
@@ -63,7 +83,17 @@ impl PortBooks {
             valid: false,
             paid: 0.0,
             deficit: 0.0,
+            reserve: 0.0,
+            reserve_max,
         }
+    }
+
+    /// Empty books: no previous sample, nothing paid, the reserve empty.
+    pub(crate) fn reset(&mut self) {
+        let reserve_max = self.reserve_max;
+        let n = self.q.len();
+        let lens: Vec<usize> = self.old_targets.iter().map(|t| t.len()).collect();
+        *self = Self::new(n, lens.into_iter(), reserve_max);
     }
 
     /// The next sample starts a new accounting.
@@ -102,13 +132,13 @@ impl Controller {
                 .sum::<f64>()
                 - (ug - self.port.gravity_potential);
             let excess = self.storage_under_last_targets(qd)? - self.port.storage + delivered;
-            if excess > 0.0 {
-                let unpaid = self.pay_from_tanks(excess);
-                self.port.paid += excess - unpaid;
-                self.port.deficit += unpaid;
-                if unpaid < excess {
-                    self.evaluate_law(qd)?;
-                }
+            let changed = if excess > 0.0 {
+                self.pay_excess(excess)
+            } else {
+                self.credit_surplus(-excess)
+            };
+            if changed {
+                self.evaluate_law(qd)?;
             }
         }
         self.port.q.copy_from(q);
@@ -140,9 +170,16 @@ impl Controller {
         }
     }
 
-    /// Takes `amount` from the tanks: the global tank, or the local tanks from the lowest
-    /// priority level up. Returns what they could not pay.
-    fn pay_from_tanks(&mut self, mut amount: f64) -> f64 {
+    /// Pays `excess` from the reserve, the tanks and the potentials (module docs); books
+    /// what they could not pay. Returns whether the law's state changed.
+    fn pay_excess(&mut self, excess: f64) -> bool {
+        let from_reserve = self.port.reserve.min(excess);
+        self.port.reserve -= from_reserve;
+        let mut amount = excess - from_reserve;
+        if amount <= 0.0 {
+            self.port.paid += excess;
+            return false;
+        }
         let tanks = self
             .global
             .iter_mut()
@@ -151,10 +188,49 @@ impl Controller {
             let take = tank.energy.min(amount).max(0.0);
             tank.energy -= take;
             amount -= take;
-            if amount <= 0.0 {
-                return 0.0;
+        }
+        let held: f64 = self.levels.iter().map(|l| l.potential.max(0.0)).sum();
+        if amount > 0.0 && held > 0.0 {
+            let take = held.min(amount);
+            // γ' Σ V_i = γ Σ V_i − take, with V_i the unscaled potentials.
+            self.set_port_scale(self.port_scale * (1.0 - take / held));
+            amount -= take;
+        }
+        let unpaid = amount.max(0.0);
+        self.port.paid += excess - unpaid;
+        self.port.deficit += unpaid;
+        true
+    }
+
+    /// Adds `surplus` to the reserve, restores the scale `γ` from it, and keeps at most
+    /// `E_p,max`. Returns whether the scale changed.
+    fn credit_surplus(&mut self, surplus: f64) -> bool {
+        let mut pool = self.port.reserve + surplus;
+        let changed = self.port_scale < 1.0;
+        if changed {
+            let unscaled: f64 = self
+                .levels
+                .iter()
+                .map(|l| l.potential_unscaled.max(0.0))
+                .sum();
+            let cost = (1.0 - self.port_scale) * unscaled;
+            if cost <= pool {
+                self.set_port_scale(1.0);
+                pool -= cost;
+            } else {
+                self.set_port_scale(self.port_scale + pool / unscaled);
+                pool = 0.0;
             }
         }
-        amount
+        self.port.reserve = pool.min(self.port.reserve_max);
+        changed
+    }
+
+    /// Sets `γ` on the controller and every level.
+    pub(crate) fn set_port_scale(&mut self, scale: f64) {
+        self.port_scale = scale.clamp(0.0, 1.0);
+        for lvl in &mut self.levels {
+            lvl.port_scale = self.port_scale;
+        }
     }
 }

@@ -64,18 +64,33 @@ impl<'a> EnergyReport<'a> {
             + self.global_tank().map_or(0.0, |t| t.energy)
     }
 
-    /// The controller's storage: potentials plus tanks (J, never negative).
+    /// The controller's storage: potentials plus tanks plus the port reserve (J, never
+    /// negative).
     pub fn storage(&self) -> f64 {
-        self.potential() + self.tank_energy()
+        self.potential() + self.tank_energy() + self.port_reserve()
     }
 
-    /// Energy the port guard has paid from the tanks so far (J; tank laws, sampled
-    /// operation, module [`crate::port`]).
+    /// The port reserve `E_p` (J): energy dissipated at the port beyond what was
+    /// delivered, kept to pay later samples' excess (tank laws, sampled operation,
+    /// module [`crate::port`]).
+    pub fn port_reserve(&self) -> f64 {
+        self.ctrl.port.reserve
+    }
+
+    /// The port guard's scale `γ ∈ [0, 1]` of the levels' springs and dampers, `τ_μ` and
+    /// the residual damping (1 unless the potentials paid an excess; module
+    /// [`crate::port`]).
+    pub fn port_scale(&self) -> f64 {
+        self.ctrl.port_scale
+    }
+
+    /// Energy the port guard has paid so far, from the reserve, the tanks and the
+    /// potentials (J; tank laws, sampled operation, module [`crate::port`]).
     pub fn port_paid(&self) -> f64 {
         self.ctrl.port.paid
     }
 
-    /// Energy generated at the port that the tanks could not pay so far (J; 0 when
+    /// Energy generated at the port that nothing could pay so far (J; 0 when
     /// discrete-time passivity held at every sample).
     pub fn port_deficit(&self) -> f64 {
         self.ctrl.port.deficit

@@ -41,17 +41,38 @@ fn hold(
     }
 }
 
-/// Runs `samples` samples at `rate` and returns the largest violation of the port
-/// inequality beyond the deficit booked in the same sample (relative to the storage;
-/// the delivered energy computed here from the plant's `q`, independently of the
-/// controller's books), and the deficit.
-fn worst_violation(
+/// What a sampled run showed.
+#[derive(Debug)]
+struct Outcome {
+    /// The largest violation of the port inequality, relative to the storage (the
+    /// delivered energy computed here from the plant's `q`, independently of the
+    /// controller's books).
+    worst: f64,
+    /// The controller's port deficit at the end (J).
+    deficit: f64,
+    /// The smallest scale `γ_i` of any level at any sample.
+    min_scale: f64,
+    /// The largest kinetic energy of the plant (J).
+    max_kinetic: f64,
+    /// The controller's storage at the first sample (J).
+    initial_storage: f64,
+}
+
+impl Outcome {
+    fn assert_passive(&self, what: &str) {
+        assert!(self.worst < 1e-12, "{what}: violation {:e}", self.worst);
+        assert_eq!(self.deficit, 0.0, "{what}");
+    }
+}
+
+/// Runs `samples` samples at `rate`.
+fn run_sampled(
     mut ctrl: Controller,
     plant: &Model,
     mut q: DVector<f64>,
     rate: f64,
     samples: usize,
-) -> (f64, f64) {
+) -> Outcome {
     let n = q.len();
     let h = 1.0 / rate;
     ctrl.set_period(h).unwrap();
@@ -67,9 +88,19 @@ fn worst_violation(
     type Sample = (f64, f64, f64, DVector<f64>, DVector<f64>);
     let mut prev: Option<Sample> = None;
     let mut worst: f64 = 0.0;
+    let (mut min_scale, mut max_kinetic) = (1.0_f64, 0.0_f64);
+    let mut initial_storage = None;
     for _ in 0..samples {
         let tau = ctrl.sample(&q, &qd).unwrap().clone();
         let r = ctrl.report();
+        initial_storage.get_or_insert(r.storage());
+        min_scale = r
+            .levels()
+            .iter()
+            .map(|l| l.port_scale())
+            .fold(min_scale, f64::min);
+        max_kinetic = max_kinetic
+            .max(0.5 * qd.dot(&(ctrl.diagnostics().dynamics().mass_matrix.clone() * &qd)));
         let (s, deficit, u) = (r.storage(), r.port_deficit(), ug(&mut cdata, &q));
         if let Some((s0, d0, u0, q0, tau0)) = &prev {
             let delivered = tau0.dot(&(&q - q0)) - (u - u0);
@@ -78,9 +109,23 @@ fn worst_violation(
         }
         prev = Some((s, deficit, u, q.clone(), tau.clone()));
         ctrl.advance();
-        hold(plant, &mut pdata, &mut q, &mut qd, &tau, h, 4);
+        hold(
+            plant,
+            &mut pdata,
+            &mut q,
+            &mut qd,
+            &tau,
+            h,
+            (h * 4000.0).ceil() as usize,
+        );
     }
-    (worst, ctrl.report().port_deficit())
+    Outcome {
+        worst,
+        deficit: ctrl.report().port_deficit(),
+        min_scale,
+        max_kinetic,
+        initial_storage: initial_storage.unwrap_or(0.0),
+    }
 }
 
 #[test]
@@ -90,27 +135,34 @@ fn the_port_inequality_holds_at_every_sample() {
             let ctrl = common::planar_controller(kind);
             let q0 = DVector::from_column_slice(&dynamics::builtin::PAPER_PLANAR6_Q0);
             let plant = ctrl.model().clone();
-            let (w, deficit) = worst_violation(ctrl, &plant, q0, rate, (2.0 * rate) as usize);
-            eprintln!("planar {kind:?} {rate} Hz: worst {w:e}, deficit {deficit:e} J");
-            assert!(w < 1e-12, "planar {kind:?} at {rate} Hz: violation {w:e}");
-            // The paper's tanks pay every excess of its hierarchy at 1 kHz and 200 Hz. (At
-            // 50 Hz the global tank runs dry: 0.03 J unpaid over 2 s.)
-            if rate < 200.0 {
+            let out = run_sampled(ctrl, &plant, q0, rate, (2.0 * rate) as usize);
+            eprintln!("planar {kind:?} {rate} Hz: {out:?}");
+            out.assert_passive(&format!("planar {kind:?} at {rate} Hz"));
+            // The plant (the model itself, in the horizontal plane, from rest) can only
+            // have the energy the controller gave it.
+            assert!(out.max_kinetic <= out.initial_storage, "{out:?}");
+
+            // The iCub arms, with a plant under stronger gravity than the model. At 200 Hz
+            // the held torque drives this hierarchy unstable, and the guard softens it
+            // (γ < 1) rather than let it generate energy. (At 50 Hz its gains are far
+            // beyond what the rate can hold: the controller spends all its storage and the
+            // held gravity compensation then leaks, which the report books as the port
+            // deficit.)
+            if rate < 100.0 {
                 continue;
             }
-            assert_eq!(deficit, 0.0, "planar {kind:?} at {rate} Hz");
-            // (The iCub hierarchy's gains are unstable at 50 Hz, skipped above.)
-
-            // The iCub arms, with a plant heavier under stronger gravity than the model.
             let (ctrl, q0) = common::icub_controller(kind);
             let plant = ctrl
                 .model()
                 .clone()
                 .with_gravity(Vector3::new(0.3, 0.0, -11.0))
                 .unwrap();
-            let (w, deficit) = worst_violation(ctrl, &plant, q0, rate, rate as usize / 2);
-            eprintln!("icub {kind:?} {rate} Hz (model error): worst {w:e}, deficit {deficit:e} J");
-            assert!(w < 1e-12, "icub {kind:?} at {rate} Hz: violation {w:e}");
+            let out = run_sampled(ctrl, &plant, q0, rate, rate as usize);
+            eprintln!("icub {kind:?} {rate} Hz (model error): {out:?}");
+            out.assert_passive(&format!("icub {kind:?} at {rate} Hz"));
+            if rate == 200.0 {
+                assert!(out.min_scale < 1.0, "icub {kind:?} at {rate} Hz: {out:?}");
+            }
         }
     }
 }

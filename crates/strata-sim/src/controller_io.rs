@@ -107,6 +107,12 @@ pub fn global(ctrl: &Controller) -> GlobalView {
         })
 }
 
+/// The port guard's reserve `E_p` (J) and scale `γ` (sampled mode, tank laws).
+pub fn port(ctrl: &Controller) -> (f64, f64) {
+    let r = ctrl.report();
+    (r.port_reserve(), r.port_scale())
+}
+
 /// The torque of the last evaluation.
 pub fn torque(ctrl: &Controller) -> &DVector<f64> {
     ctrl.torque()

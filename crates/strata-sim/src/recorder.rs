@@ -140,6 +140,7 @@ pub struct Recorder {
     rank_min: Vec<usize>,
     rank_max: Vec<usize>,
     min_global: f64,
+    min_port_scale: f64,
     first_total: Option<f64>,
     first_levels: Vec<f64>,
     tanks: Vec<f64>,
@@ -164,6 +165,7 @@ impl Recorder {
             rank_min: vec![usize::MAX; r],
             rank_max: vec![0; r],
             min_global: f64::INFINITY,
+            min_port_scale: 1.0,
             first_total: None,
             first_levels: vec![0.0; r],
             tanks: vec![0.0; r],
@@ -182,7 +184,9 @@ impl Recorder {
         for i in 0..r {
             self.tanks[i] = cio::level(ctrl, i).tank;
         }
-        let mut total = kinetic + global;
+        let (reserve, scale) = cio::port(ctrl);
+        self.min_port_scale = self.min_port_scale.min(scale);
+        let mut total = kinetic + global + reserve;
         let mut level_kinetic = 0.0;
         for i in 0..r {
             let l = cio::level(ctrl, i);
@@ -362,6 +366,8 @@ impl Recorder {
             residual_level: cio::has_residual_level(ctrl),
             port_paid: ctrl.report().port_paid(),
             port_deficit: ctrl.report().port_deficit(),
+            port_reserve: cio::port(ctrl).0,
+            min_port_scale: self.min_port_scale,
             integrator_energy_error: None,
             levels,
         };

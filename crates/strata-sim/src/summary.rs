@@ -112,12 +112,18 @@ pub struct Summary {
     pub global_beta_switches: u64,
     /// Whether a residual (damping-only) level was added.
     pub residual_level: bool,
-    /// Sampled mode, tank laws: energy the port guard paid from the tanks (J; the excess
-    /// of the storage change over the energy the held torque delivered).
+    /// Sampled mode, tank laws: energy the port guard paid from its reserve, the tanks
+    /// and the potentials (J; the excess of the storage change over the energy the held
+    /// torque delivered).
     pub port_paid: f64,
-    /// Sampled mode, tank laws: generated energy the tanks could not pay (J; 0 when
+    /// Sampled mode, tank laws: generated energy nothing could pay (J; 0 when
     /// discrete-time passivity held at every sample).
     pub port_deficit: f64,
+    /// Sampled mode, tank laws: the port reserve at the end (J).
+    pub port_reserve: f64,
+    /// Sampled mode, tank laws: the smallest port scale `γ` of the run (1 when the
+    /// potentials never paid).
+    pub min_port_scale: f64,
     /// The integrator's energy error on the unforced robot (filled by the caller).
     pub integrator_energy_error: Option<IntegratorCheck>,
     /// Per level.

@@ -18,7 +18,7 @@ pub(crate) enum Which {
 }
 
 impl LevelState {
-    /// `tmp_m = D_i y` for `y` = `κ_i` or `x̂̇_i`.
+    /// `tmp_m = γ_i D_i y` for `y` = `κ_i` or `x̂̇_i` (`γ_i` the port guard's scale).
     pub(crate) fn apply_damping(&mut self, which: Which) -> Result<()> {
         let y = match which {
             Which::Kappa => &self.kappa,
@@ -29,6 +29,11 @@ impl LevelState {
                 .apply(y.as_slice(), self.tmp_m.as_mut_slice())?;
         } else {
             mat_vec(&self.damping, y.as_slice(), self.tmp_m.as_mut_slice())?;
+        }
+        if self.port_scale != 1.0 {
+            for t in self.tmp_m.iter_mut() {
+                *t *= self.port_scale;
+            }
         }
         Ok(())
     }

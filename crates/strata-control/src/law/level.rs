@@ -62,7 +62,12 @@ pub struct LevelState {
     pub(crate) tmp_m: DVector<f64>,
     pub(crate) tmp_m2: DVector<f64>,
     pub(crate) tau_p: DVector<f64>,
+    /// `V_i` (scaled by `port_scale`) and the unscaled `V_i` of the last evaluation.
     pub(crate) potential: f64,
+    pub(crate) potential_unscaled: f64,
+    /// The port guard's scale `γ_i ∈ [0, 1]` of the level's spring and damper (1 unless
+    /// the sampled port guard had to pay an excess from the level's potential).
+    pub(crate) port_scale: f64,
     pub(crate) error: f64,
     pub(crate) deviation: f64,
     /// Local tank (levels 2…r of the local-tank law).
@@ -183,6 +188,8 @@ impl LevelState {
             tmp_m2: DVector::zeros(m),
             tau_p: DVector::zeros(n),
             potential: 0.0,
+            potential_unscaled: 0.0,
+            port_scale: 1.0,
             error: 0.0,
             deviation: 0.0,
             tank,
@@ -242,9 +249,15 @@ impl LevelState {
     pub fn tau_p(&self) -> &DVector<f64> {
         &self.tau_p
     }
-    /// Potential `V_i` at the coordinates the force uses (`x̂_i` with tanks, `x_i` otherwise).
+    /// Potential `γ_i V_i` at the coordinates the force uses (`x̂_i` with tanks, `x_i`
+    /// otherwise), as the controller stores it.
     pub fn potential(&self) -> f64 {
         self.potential
+    }
+    /// The port guard's scale `γ_i` of the level's spring and damper (1 unless the sampled
+    /// port guard paid an excess from this level's potential; module [`crate::port`]).
+    pub fn port_scale(&self) -> f64 {
+        self.port_scale
     }
     /// `‖x_i ⊖ x_i^d‖` (for unilateral blocks: the violation of the bound).
     pub fn error(&self) -> f64 {

@@ -37,8 +37,8 @@ pub(crate) fn update_error(lvl: &mut LevelState) {
     lvl.error = err2.sqrt();
 }
 
-/// `V_i` and `∇V_i` at the coordinates the force uses: `x̂_i` on levels with tank
-/// dynamics, `x_i` otherwise.
+/// `γ_i V_i` and `γ_i ∇V_i` at the coordinates the force uses: `x̂_i` on levels with tank
+/// dynamics, `x_i` otherwise (`γ_i` the port guard's scale, [`crate::port`]).
 pub(crate) fn update_potential(lvl: &mut LevelState) -> Result<()> {
     let coords = if lvl.tanked { &lvl.x_hat } else { &lvl.x };
     lvl.diff.as_mut_slice().fill(0.0);
@@ -69,6 +69,13 @@ pub(crate) fn update_potential(lvl: &mut LevelState) -> Result<()> {
             }
         }
     }
+    lvl.potential_unscaled = v;
     lvl.potential = v;
+    if lvl.port_scale != 1.0 {
+        lvl.potential *= lvl.port_scale;
+        for g in lvl.grad.iter_mut() {
+            *g *= lvl.port_scale;
+        }
+    }
     Ok(())
 }
