@@ -281,20 +281,19 @@ pub fn run_case(case: &Case) -> CaseOutcome {
 /// The worst per-sample excess of the port inequality in a sampled run's log (every
 /// period and the final sample logged):
 /// `S_c(k+1) − S_c(k) + τ_kᵀ(q_{k+1} − q_k) − (U_g(q_{k+1}) − U_g(q_k))`, less the
-/// set-point work booked between the samples. `S_c` is `Σ (potential_i + tank_i) +
-/// tank_global`. `−∞` for a log of fewer than three rows.
+/// set-point work booked between the samples. `S_c` is the logged `total` less
+/// `kinetic`: potentials, tanks and the port reserve. `−∞` for a log of fewer than two
+/// rows.
 pub fn port_margin(model: &Model, log: &Log) -> f64 {
     let n = model.nv();
     let col = |name: &str| log.index(name);
-    let levels = (1..)
-        .take_while(|i| col(&format!("potential_{i}")).is_some())
-        .count();
-    let storage_cols: Vec<usize> = (1..=levels)
-        .flat_map(|i| [format!("potential_{i}"), format!("tank_{i}")])
-        .chain(["tank_global".to_string()])
-        .filter_map(|c| col(&c))
-        .collect();
-    let (Some(q0), Some(tau0), Some(sp)) = (col("q_1"), col("tau_1"), col("setpoint_work")) else {
+    let (Some(q0), Some(tau0), Some(sp), Some(total), Some(kinetic)) = (
+        col("q_1"),
+        col("tau_1"),
+        col("setpoint_work"),
+        col("total"),
+        col("kinetic"),
+    ) else {
         return f64::NAN;
     };
     let mut data = Data::new(model);
@@ -307,7 +306,7 @@ pub fn port_margin(model: &Model, log: &Log) -> f64 {
             Err(_) => f64::NAN,
         }
     };
-    let storage = |row: &[f64]| storage_cols.iter().map(|&c| row[c]).sum::<f64>();
+    let storage = |row: &[f64]| row[total] - row[kinetic];
     let mut worst = f64::NEG_INFINITY;
     let rows = log.rows();
     let mut prev: Option<(f64, f64)> = None;
