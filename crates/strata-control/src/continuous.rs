@@ -118,6 +118,19 @@ impl Controller {
         }
     }
 
+    /// Whether, at the tank energies last read ([`Controller::read_state`]), some latched
+    /// clutch would now take a value more than 0.1 away from the one it holds: a switch
+    /// happened inside the step, which an integrator should locate (for example by
+    /// redoing the step in shorter ones).
+    pub fn clutch_switch_pending(&self) -> bool {
+        let clutch = self.clutch;
+        self.levels
+            .iter()
+            .filter_map(|l| l.tank.as_ref())
+            .chain(self.global.as_ref())
+            .any(|t| t.switch_pending(clutch))
+    }
+
     /// Ends [`Controller::latch_clutch`]; also counts clutch switches.
     pub fn release_clutch(&mut self) {
         self.count_switches();

@@ -116,6 +116,8 @@ impl Controller {
             tasks.push(take_tasks(spec));
         }
         let dims: Vec<usize> = levels.iter().map(|l| l.x_dot.len()).collect();
+        // The port reserve holds at most what the largest tank may; a controller without
+        // tanks (one level, local law) keeps up to 1 J of what its damping dissipated.
         let reserve_max = levels
             .iter()
             .filter_map(|l| l.tank.as_ref().map(|t| t.params.max))
@@ -125,7 +127,8 @@ impl Controller {
                     .filter(|_| config.kind == ControllerKind::GlobalTank)
                     .map(|t| t.max),
             )
-            .fold(0.0, f64::max);
+            .reduce(f64::max)
+            .unwrap_or(1.0);
         let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()), reserve_max);
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
         Ok(Self {

@@ -17,7 +17,7 @@
 //!
 //! 1. from the port reserve `E_p`, which holds what earlier samples dissipated beyond what
 //!    they delivered (a negative `m_k`), up to `E_p,max` (the largest `E_max` of the
-//!    controller's tanks);
+//!    controller's tanks, 1 J without tanks);
 //! 2. from the tanks: the global tank, or the local tanks from the lowest priority up;
 //! 3. from the potentials: one scale `γ ∈ [0, 1]` multiplies every level's spring and
 //!    damper, `τ_μ` and the residual damping, and lowering it releases `Δγ Σ V_i`

@@ -8,6 +8,11 @@ pub trait System {
     type Error;
     /// Writes `f(t, y)` into `dy` (same length as `y`).
     fn derivative(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error>;
+
+    /// Called with `true` before the last stage of a step (at its end time) and with
+    /// `false` after it: inputs that switch in time (loads) are then taken as their limits
+    /// from inside the step, so a switch on a step boundary is integrated exactly.
+    fn at_step_end(&mut self, _at_end: bool) {}
 }
 
 /// RK4 with its stage buffers.
@@ -59,7 +64,15 @@ impl Rk4 {
                 *ys = y + dt * h * k;
             }
             let (_, dst) = self.k.split_at_mut(stage + 1);
-            sys.derivative(t + dt * h, &self.ys, &mut dst[0])?;
+            let last = stage == 2;
+            if last {
+                sys.at_step_end(true);
+            }
+            let r = sys.derivative(t + dt * h, &self.ys, &mut dst[0]);
+            if last {
+                sys.at_step_end(false);
+            }
+            r?;
         }
         let [k1, k2, k3, k4] = &self.k;
         for (i, y) in y.iter_mut().enumerate() {

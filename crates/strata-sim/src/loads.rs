@@ -52,9 +52,23 @@ pub struct ExternalLoad {
 }
 
 impl ExternalLoad {
-    /// Profile factor in [0, 1] at time `t`.
+    /// Profile factor in [0, 1] at time `t` (on over `[start, end)`).
     pub fn factor(&self, t: f64) -> f64 {
-        if t < self.start || t >= self.end {
+        self.factor_at(t, false)
+    }
+
+    /// The profile factor at `t`, or with `left` its limit from below (on over
+    /// `(start, end]`): the last stage of an integration step ending at `t` belongs to the
+    /// step, so a load that ends (or starts) exactly there is still on (still off).
+    pub fn factor_at(&self, t: f64, left: bool) -> f64 {
+        // Step times are sums of steps: within a nanosecond of an edge is at the edge.
+        const AT: f64 = 1e-9;
+        let off = if left {
+            t <= self.start + AT || t > self.end + AT
+        } else {
+            t < self.start - AT || t >= self.end - AT
+        };
+        if off {
             return 0.0;
         }
         if self.ramp <= 0.0 {
@@ -65,19 +79,20 @@ impl ExternalLoad {
             .clamp(0.0, 1.0)
     }
 }
-/// `τ_ext` of all loads at time `t` into `out`, for the kinematics in `data` (frame
-/// loads use the local-world-aligned Jacobian, written into `jac`).
+/// `τ_ext` of all loads at time `t` (with `left`, their limits from below:
+/// [`ExternalLoad::factor_at`]) into `out`, for the kinematics in `data` (frame loads use
+/// the local-world-aligned Jacobian, written into `jac`).
 pub fn external_torque(
     loads: &[ExternalLoad],
     model: &Model,
     data: &Data,
-    t: f64,
+    (t, left): (f64, bool),
     jac: &mut Matrix6xX<f64>,
     out: &mut DVector<f64>,
 ) -> strata_dynamics::Result<()> {
     out.fill(0.0);
     for l in loads {
-        let s = l.factor(t);
+        let s = l.factor_at(t, left);
         if s == 0.0 {
             continue;
         }

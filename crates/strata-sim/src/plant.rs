@@ -41,6 +41,9 @@ pub struct Plant<'a> {
     jac: Matrix6xX<f64>,
     tau_ext: DVector<f64>,
     tau_tot: DVector<f64>,
+    /// Whether loads are evaluated as their limits from below (the last stage of an
+    /// integration step, [`Plant::set_step_end`]).
+    step_end: bool,
 }
 
 impl<'a> Plant<'a> {
@@ -54,7 +57,15 @@ impl<'a> Plant<'a> {
             jac: Matrix6xX::zeros(n),
             tau_ext: DVector::zeros(n),
             tau_tot: DVector::zeros(n),
+            step_end: false,
         }
+    }
+
+    /// Evaluates the loads' time profiles as their limits from below (`true`, the last
+    /// stage of an integration step) or from above (`false`, the default), so that a
+    /// step ending where a load switches integrates it as on (or off) throughout.
+    pub fn set_step_end(&mut self, at_end: bool) {
+        self.step_end = at_end;
     }
 
     /// Own kinematics at `(q, q̇)` and `τ_ext(t)`; returns the port power `q̇ᵀτ_ext`.
@@ -65,7 +76,7 @@ impl<'a> Plant<'a> {
             self.loads,
             self.model,
             &self.data,
-            t,
+            (t, self.step_end),
             qd,
             &mut self.jac,
             &mut self.tau_ext,
@@ -78,7 +89,7 @@ impl<'a> Plant<'a> {
             self.loads,
             self.model,
             kinematics,
-            t,
+            (t, self.step_end),
             qd,
             &mut self.jac,
             &mut self.tau_ext,
@@ -149,7 +160,7 @@ fn external(
     loads: &[ExternalLoad],
     model: &Model,
     data: &Data,
-    t: f64,
+    (t, left): (f64, bool),
     qd: &DVector<f64>,
     jac: &mut Matrix6xX<f64>,
     tau_ext: &mut DVector<f64>,
@@ -158,6 +169,6 @@ fn external(
         tau_ext.fill(0.0);
         return Ok(0.0);
     }
-    external_torque(loads, model, data, t, jac, tau_ext).map_err(dynamics_at(t))?;
+    external_torque(loads, model, data, (t, left), jac, tau_ext).map_err(dynamics_at(t))?;
     Ok(qd.dot(tau_ext))
 }

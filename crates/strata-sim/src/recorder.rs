@@ -367,6 +367,7 @@ impl Recorder {
             port_paid: ctrl.report().port_paid(),
             port_deficit: ctrl.report().port_deficit(),
             port_reserve: cio::port(ctrl).0,
+            located_switches: run.located_switches,
             min_port_scale: self.min_port_scale,
             integrator_energy_error: None,
             levels,
@@ -386,4 +387,6 @@ pub struct RunInfo {
     pub wall_time_s: f64,
     /// Energy bookkeeping at the end.
     pub books: Books,
+    /// Continuous mode: steps redone because a clutch switched inside them.
+    pub located_switches: usize,
 }

@@ -66,6 +66,7 @@ pub fn simulate(
         next_setpoint: 0,
         report_every: (periods / 100).max(1),
         progress,
+        events: Vec::new(),
     };
     let ctrl = match mode {
         Mode::Continuous => lp.continuous(ctrl, q, qd),
@@ -78,6 +79,7 @@ pub fn simulate(
         steps: periods * sc.substeps,
         wall_time_s: start.elapsed().as_secs_f64(),
         books: lp.books,
+        located_switches: lp.events.len(),
     };
     let (log, summary) = lp.rec.finish(sc, &ctrl, info);
     Ok(Run {
@@ -105,7 +107,15 @@ struct Loop<'a, 'p> {
     next_setpoint: usize,
     report_every: usize,
     progress: &'p mut dyn FnMut(f64),
+    /// Continuous mode: the start of every step inside which a clutch switched (redone
+    /// at the switch, [`Loop::locate_switch`]).
+    events: Vec<f64>,
 }
+
+/// A switch inside a step is located to `h / 2^EVENT_BISECTIONS` …
+const EVENT_BISECTIONS: u32 = 10;
+/// … and at most this many switches in one step.
+const EVENT_DEPTH: u32 = 4;
 
 /// Continuous mode's RK4 system: the state `(q, q̇, controller state, ext_work)`.
 struct ClosedLoop<'a> {
@@ -159,6 +169,10 @@ impl System for ClosedLoop<'_> {
         dy[iw] = power;
         Ok(())
     }
+
+    fn at_step_end(&mut self, at_end: bool) {
+        self.plant.set_step_end(at_end);
+    }
 }
 
 /// Sampled mode's RK4 system between two controller samples: `(q, q̇, ext_work)` under
@@ -190,6 +204,10 @@ impl System for HeldTorque<'_> {
         dz[n..2 * n].copy_from_slice(self.plant.qdd());
         dz[2 * n] = power;
         Ok(())
+    }
+
+    fn at_step_end(&mut self, at_end: bool) {
+        self.plant.set_step_end(at_end);
     }
 }
 
@@ -224,10 +242,12 @@ impl Loop<'_, '_> {
             ns,
         };
         let mut rk = Rk4::new(len);
+        let mut y_start = vec![0.0; len];
         for step in 0..steps {
             let t = step as f64 * h;
             sys.set_joints(&y);
             self.books.setpoint_work += self.setpoints(t, h, &mut sys.ctrl, &sys.q, &sys.qd)?;
+            y_start.copy_from_slice(&y);
             sys.ctrl.latch_clutch();
             rk.first_stage(&mut sys, t, &y)?;
             if step.is_multiple_of(substeps) {
@@ -236,12 +256,24 @@ impl Loop<'_, '_> {
                 self.record_from_controller(&sys, t, Some(period))?;
             }
             rk.finish_step(&mut sys, t, h, &mut y)?;
-            sys.ctrl.release_clutch();
             let t1 = t + h;
             if !finite(&y) {
                 return Err(SimError::not_finite(t1));
             }
-            self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t1)?;
+            sys.ctrl
+                .read_state(&y[is..is + ns])
+                .map_err(control_at(t1))?;
+            if sys.ctrl.clutch_switch_pending() {
+                // A clutch switched inside the step: redo it in short steps so that the
+                // latched β is wrong over at most one of them.
+                sys.ctrl.release_clutch();
+                y.copy_from_slice(&y_start);
+                self.events.push(t);
+                self.locate_switch(&mut sys, &mut rk, t, h, &mut y, EVENT_DEPTH)?;
+            } else {
+                sys.ctrl.release_clutch();
+                self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t1)?;
+            }
         }
         let t = steps as f64 * h;
         sys.set_joints(&y);
@@ -251,6 +283,86 @@ impl Loop<'_, '_> {
         self.books.ext_work = y[iw];
         self.record_from_controller(&sys, t, None)?;
         Ok(sys.ctrl)
+    }
+
+    /// Integrates `[t, t + h]` from `y` across a clutch switch: bisects for the longest
+    /// step from `t` (to `h / 2^EVENT_BISECTIONS`) inside which no clutch switches,
+    /// takes it with the clutch latched as at `t`, then goes on from there with the
+    /// clutch latched anew (locating further switches the same way, at most
+    /// [`EVENT_DEPTH`] times in one step).
+    fn locate_switch(
+        &mut self,
+        sys: &mut ClosedLoop,
+        rk: &mut Rk4,
+        t: f64,
+        h: f64,
+        y: &mut [f64],
+        depth: u32,
+    ) -> SimResult<()> {
+        let mut y_start = y.to_vec();
+        let (mut lo, mut hi) = (0.0, h);
+        for _ in 0..EVENT_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            y.copy_from_slice(&y_start);
+            if self.latched_step(sys, rk, t, mid, y)? {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        // The step to `t + lo` has no switch inside; the switch is in `(lo, hi]`.
+        y.copy_from_slice(&y_start);
+        let mut done = 0.0;
+        if lo > 0.0 {
+            self.latched_step(sys, rk, t, lo, y)?;
+            self.finish_latched(sys, y, t + lo)?;
+            done = lo;
+        }
+        y_start.copy_from_slice(y);
+        let rest = h - done;
+        if self.latched_step(sys, rk, t + done, rest, y)? && depth > 1 && rest > hi - lo {
+            y.copy_from_slice(&y_start);
+            self.locate_switch(sys, rk, t + done, rest, y, depth - 1)?;
+        } else {
+            self.finish_latched(sys, y, t + h)?;
+        }
+        sys.ctrl.set_period(h).map_err(control_at(t + h))
+    }
+
+    /// One RK4 step of `dt` from `(t, y)` with the clutch latched at its start (the
+    /// controller's period set to `dt`, the horizon of its empty-tank bound); returns
+    /// whether a clutch switched inside it. Leaves the clutch latched.
+    fn latched_step(
+        &mut self,
+        sys: &mut ClosedLoop,
+        rk: &mut Rk4,
+        t: f64,
+        dt: f64,
+        y: &mut [f64],
+    ) -> SimResult<bool> {
+        let (is, ns) = (2 * sys.n, sys.ns);
+        sys.ctrl.set_period(dt).map_err(control_at(t))?;
+        sys.ctrl.release_clutch();
+        sys.set_joints(y);
+        sys.ctrl
+            .read_state(&y[is..is + ns])
+            .map_err(control_at(t))?;
+        sys.ctrl.latch_clutch();
+        rk.step(sys, t, dt, y)?;
+        if !finite(y) {
+            return Err(SimError::not_finite(t + dt));
+        }
+        sys.ctrl
+            .read_state(&y[is..is + ns])
+            .map_err(control_at(t + dt))?;
+        Ok(sys.ctrl.clutch_switch_pending())
+    }
+
+    /// Ends a latched step at `t`: releases the clutch and clamps the tanks.
+    fn finish_latched(&mut self, sys: &mut ClosedLoop, y: &mut [f64], t: f64) -> SimResult<()> {
+        let (is, ns) = (2 * sys.n, sys.ns);
+        sys.ctrl.release_clutch();
+        self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t)
     }
 
     /// Records the controller's last evaluation with the plant's load at its state (the

@@ -119,6 +119,10 @@ pub struct Summary {
     /// Sampled mode, tank laws: generated energy nothing could pay (J; 0 when
     /// discrete-time passivity held at every sample).
     pub port_deficit: f64,
+    /// Continuous mode: integration steps inside which a clutch switched, redone with
+    /// the switch located to `h/1024`, so that the latched clutch is wrong over at most
+    /// that long.
+    pub located_switches: usize,
     /// Sampled mode, tank laws: the port reserve at the end (J).
     pub port_reserve: f64,
     /// Sampled mode, tank laws: the smallest port scale `γ` of the run (1 when the

@@ -90,6 +90,12 @@ impl Tank {
         self.latched = Some(clutch.value(self.energy, &self.params));
     }
 
+    /// Whether `β(E)` is more than 0.1 away from the latched clutch value.
+    pub(crate) fn switch_pending(&self, clutch: Clutch) -> bool {
+        self.latched
+            .is_some_and(|b| (b - clutch.value(self.energy, &self.params)).abs() > 0.1)
+    }
+
     /// Ends [`Tank::latch`].
     pub(crate) fn release(&mut self) {
         self.latched = None;
