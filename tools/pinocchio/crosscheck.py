@@ -39,8 +39,13 @@ Joint order rule (Strata's, used for the states file, the fixtures, and checked 
 `--list-joints`): depth-first (pre-order) traversal of the URDF kinematic tree from the
 root link; at each link its child joints are visited in the order in which the <joint>
 elements appear in the URDF file; a joint is appended when visited, then its child link's
-subtree is traversed; fixed joints and locked joints are not appended (their subtrees are
-still traversed).
+subtree is traversed; fixed joints, locked joints and mimic joints are not appended (their
+subtrees are still traversed).
+
+Mimic joints: robots with `mimic=True` are built with pin.buildModelFromUrdf(path,
+mimic=True), whose reduced model has the followers' motion in the columns of their
+sources (q_follower = multiplier * q_source + offset); the other robots lock every
+mimic joint (Strata's locks of a source lock its followers too).
 
 Modes:
   crosscheck.py [--robots a,b] [--strata PATH]      live comparison against Strata
@@ -105,6 +110,15 @@ ROBOTS = {
         urdf="robots/tree8/tree8.urdf", locks={"lockme": 0.3},
         gravity=[1.2, -2.0, -9.5], frames=["left_tip", "right_tip", "l2", "r_after"],
         dof=8),
+    # Mimic joints (pin.buildModelFromUrdf(..., mimic=True)): the Panda with its fingers
+    # free (panda_finger_joint2 follows panda_finger_joint1), and the synthetic mimic6
+    # (followers on the source's chain, on other branches, with multipliers and offsets).
+    "panda_mimic": dict(
+        urdf="robots/third_party/panda/panda.urdf", locks={}, gravity=None, mimic=True,
+        frames=["panda_leftfinger", "panda_rightfinger", "panda_hand"], dof=8),
+    "mimic6": dict(
+        urdf="robots/mimic6/mimic6.urdf", locks={}, gravity=[0.5, 1.0, -9.7], mimic=True,
+        frames=["tip3", "tip5", "l6", "l2"], dof=3),
 }
 
 
@@ -118,6 +132,10 @@ class UrdfJoint:
         lim = el.find("limit")
         self.lower = float(lim.get("lower", 0.0)) if lim is not None else 0.0
         self.upper = float(lim.get("upper", 0.0)) if lim is not None else 0.0
+        mimic = el.find("mimic")
+        # A <mimic> on a fixed joint means nothing (Strata and Pinocchio ignore it).
+        self.mimics = mimic.get("joint") if mimic is not None and self.type != "fixed" \
+            else None
 
 
 def parse_urdf(path):
@@ -137,8 +155,9 @@ def parse_urdf(path):
     return roots[0], children, {j.name: j for j in joints}
 
 
-def strata_joint_order(path, locks):
-    """Strata's joint order: see the module docstring."""
+def strata_joint_order(path, locks, mimic=False):
+    """Strata's joint order: see the module docstring. With `mimic`, joints carrying a
+    <mimic> are not coordinates (they follow their source)."""
     root, children, joints = parse_urdf(path)
     for name in locks:
         if name not in joints or joints[name].type == "fixed":
@@ -147,7 +166,8 @@ def strata_joint_order(path, locks):
 
     def visit(link):
         for j in children[link]:
-            if j.type != "fixed" and j.name not in locks:
+            follower = mimic and j.mimics is not None
+            if j.type != "fixed" and j.name not in locks and not follower:
                 order.append(j.name)
             visit(j.child)
 
@@ -177,7 +197,24 @@ class PinRobot:
         self.locks = dict(cfg["locks"])
         self.gravity = list(cfg["gravity"] or G_DEFAULT)
         self.frames = list(cfg["frames"])
-        self.order, self.urdf_joints = strata_joint_order(self.urdf, self.locks)
+        self.mimic = bool(cfg.get("mimic", False))
+        self.order, self.urdf_joints = strata_joint_order(self.urdf, self.locks, self.mimic)
+        # Mimic joints: follower -> (source, multiplier, offset). The reference is the
+        # model with every joint free, evaluated on q_follower = m q_source + o and
+        # reduced (P below): Pinocchio 4.1's own mimic=True model agrees with that for M,
+        # g, rnea, J and placements, but its computeCoriolisMatrix and
+        # getFrameJacobianTimeVariation fail Mdot = C + C^T and Jdot = dJ/dt
+        # (self_check_native shows both).
+        self.followers = {}
+        if self.mimic:
+            for el in ET.parse(self.urdf).getroot().findall("joint"):
+                mim = el.find("mimic")
+                if mim is not None and el.get("type") != "fixed":
+                    self.followers[el.get("name")] = (
+                        mim.get("joint"), float(mim.get("multiplier", 1.0)),
+                        float(mim.get("offset", 0.0)))
+            self.native = pin.buildModelFromUrdf(self.urdf, mimic=True)
+            self.native.gravity.linear = np.array(self.gravity, dtype=float)
 
         full = pin.buildModelFromUrdf(self.urdf)
         lock_ids = []
@@ -196,7 +233,7 @@ class PinRobot:
             self.model = full
         self.model.gravity.linear = np.array(self.gravity, dtype=float)
         m = self.model
-        pin_names = list(m.names)[1:]
+        pin_names = [n for n in list(m.names)[1:] if n not in self.followers]
         if sorted(pin_names) != sorted(self.order):
             raise SystemExit(f"{name}: joint sets differ: pinocchio {pin_names}, "
                              f"strata rule {self.order}")
@@ -208,23 +245,33 @@ class PinRobot:
             self.frame_ids[fname] = m.getFrameId(fname, pin.BODY)
 
     def set_order(self, order):
-        """Index maps from an ordering of the joint names (Strata's) to Pinocchio's."""
+        """The map from an ordering of the coordinates (Strata's joint names) to
+        Pinocchio's model: P (Pinocchio v x Strata q) with P[v_j, i] = 1 for the joint of
+        coordinate i and, for a mimic joint j following coordinate i, its multiplier (the
+        Pinocchio model of a mimic robot has every joint free, and the states move along
+        q_j = multiplier * q_i + offset)."""
         m = self.model
         self.order = list(order)
-        self.perm = []      # perm[i]: Pinocchio v-index of Strata joint i
-        self.qinfo = []     # (idx_q, nq) per Strata joint
-        for jn in self.order:
+        index = {jn: i for i, jn in enumerate(self.order)}
+        self.P = np.zeros((m.nv, len(self.order)))
+        self.qinfo = []     # (idx_q, nq, Strata index, multiplier, offset) per joint
+        for jn in list(m.names)[1:]:
             jm = m.joints[m.getJointId(jn)]
             assert jm.nv == 1, (jn, jm.shortname())
-            self.perm.append(jm.idx_v)
-            self.qinfo.append((jm.idx_q, jm.nq))
-        self.perm = np.array(self.perm)
-        assert sorted(self.perm.tolist()) == list(range(m.nv))
+            if jn in index:
+                i, mult, off = index[jn], 1.0, 0.0
+            else:
+                src, mult, off = self.followers[jn]
+                i = index[src]
+            self.P[jm.idx_v, i] = mult
+            self.qinfo.append((jm.idx_q, jm.nq, i, mult, off))
+        assert sorted(np.nonzero(self.P)[0].tolist()) == list(range(m.nv))
 
     # Conversions Strata <-> Pinocchio ------------------------------------------------
     def q_pin(self, q):
         out = np.zeros(self.model.nq)
-        for (iq, nq), val in zip(self.qinfo, q):
+        for iq, nq, i, mult, off in self.qinfo:
+            val = mult * q[i] + off
             if nq == 2:
                 out[iq:iq + 2] = [math.cos(val), math.sin(val)]
             else:
@@ -232,18 +279,16 @@ class PinRobot:
         return out
 
     def v_pin(self, v):
-        out = np.zeros(self.model.nv)
-        out[self.perm] = v
-        return out
+        return self.P @ np.asarray(v, dtype=float)
 
-    def mat(self, A):   # n x n, Pinocchio order -> Strata order
-        return A[np.ix_(self.perm, self.perm)]
+    def mat(self, A):   # Pinocchio v x v -> Strata n x n: P^T A P
+        return self.P.T @ A @ self.P
 
     def vec(self, a):
-        return a[self.perm]
+        return self.P.T @ a
 
-    def cols(self, J):  # 6 x n
-        return J[:, self.perm]
+    def cols(self, J):  # 6 x v -> 6 x n: J P
+        return J @ self.P
 
     # Random states ------------------------------------------------------------------
     def random_states(self, count):
@@ -303,6 +348,50 @@ class PinRobot:
                     m, d, fid, pin.LOCAL))
             out["frames"][fname] = fr
         return out
+
+    def self_check_native(self, states):
+        """Mimic robots: Pinocchio's mimic=True model against the reference (the free
+        model reduced by P), per quantity the worst relative error. M, g, rnea, J and
+        placements must agree; C and Jdot are printed for information."""
+        nat = self.native
+        d = nat.createData()
+        must, info = {}, {}
+        for st in states:
+            ref = self.compute(st)
+            q = np.zeros(nat.nq)
+            idx = {jn: i for i, jn in enumerate(self.order)}
+            for jn in self.order:
+                jm = nat.joints[nat.getJointId(jn)]
+                q[jm.idx_q] = st["q"][idx[jn]]
+            perm = [nat.joints[nat.getJointId(jn)].idx_v for jn in self.order]
+            v = np.zeros(nat.nv)
+            a = np.zeros(nat.nv)
+            v[perm] = st["qd"]
+            a[perm] = st["qdd"]
+            ix = np.ix_(perm, perm)
+            M = pin.crba(nat, d, q).copy()
+            M = (np.triu(M) + np.triu(M, 1).T)[ix]
+            vals = dict(M=M, g=pin.computeGeneralizedGravity(nat, d, q)[perm],
+                        rnea=pin.rnea(nat, d, q, v, a)[perm])
+            C = pin.computeCoriolisMatrix(nat, d, q, v)[ix]
+            pin.computeJointJacobians(nat, d, q)
+            pin.computeJointJacobiansTimeVariation(nat, d, q, v)
+            pin.updateFramePlacements(nat, d)
+            for key, val in vals.items():
+                must[key] = max(must.get(key, 0.0), rel(val, ref[key]))
+            info["C"] = max(info.get("C", 0.0), rel(C, ref["C"]))
+            for fn in self.frames:
+                fid = nat.getFrameId(fn, pin.BODY)
+                J = pin.getFrameJacobian(nat, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, perm]
+                Jd = pin.getFrameJacobianTimeVariation(
+                    nat, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, perm]
+                fr = ref["frames"][fn]
+                must["J"] = max(must.get("J", 0.0), rel(J, fr["J"]))
+                must["placement"] = max(must.get("placement", 0.0),
+                                        rel(d.oMf[fid].homogeneous, fr["placement"]))
+                info["Jdot"] = max(info.get("Jdot", 0.0), rel(Jd, fr["Jdot"]))
+        return ({f"pin mimic=True {k} = reference": v for k, v in must.items()},
+                {f"pin mimic=True {k} vs reference (information)": v for k, v in info.items()})
 
     # Pinocchio against itself -------------------------------------------------------
     def self_check(self, states, h=1e-3):
@@ -562,6 +651,13 @@ def main():
                                 f"finite differences, tol {args.self_check_tol:g}):",
                                 dict((k, (v, -1)) for k, v in sc.items()),
                                 args.self_check_tol)
+        if rob.mimic:
+            must, info = rob.self_check_native(sc_states)
+            failures += print_table(f"   Pinocchio's mimic=True model against the reduced "
+                                    f"free model (tol {args.tol:g}):",
+                                    dict((k, (v, -1)) for k, v in must.items()), args.tol)
+            for k, v in info.items():
+                print(f"  {k:40s} {v:12.3e}")
 
     if args.self_check_only:
         return 1 if failures else 0

@@ -20,6 +20,12 @@ impl Model {
     /// Compiles a description into a model with the named joints locked at the given
     /// positions (a reduced model, like Pinocchio's `buildReducedModel`): a locked joint
     /// becomes a fixed joint whose placement includes its motion at that position.
+    ///
+    /// Mimic joints move with their source joint and are not coordinates of `q` (as
+    /// Pinocchio's URDF parser with `mimic=True`). Locking a source locks its followers
+    /// where it puts them; locking a follower whose source is free is a
+    /// [`DynamicsError::LockedFollower`] (a follower may be listed with its source if at
+    /// the position the source gives it).
     pub fn from_description_with_locks(
         desc: &RobotDescription,
         locks: &[(String, f64)],
@@ -32,7 +38,7 @@ impl Model {
     /// Loads a URDF file (fixed base; no joints locked).
     ///
     /// Every problem of the file, including those of its tree (loops, several roots,
-    /// unknown links, unlocked mimic joints, joints that move only massless links), is a
+    /// unknown links, mimics of unknown joints, joints that move only massless links), is a
     /// [`DynamicsError::Urdf`] naming the file and the element.
     pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Model> {
         Self::from_urdf_file_with_locks(path, &[])
@@ -70,7 +76,7 @@ fn check_inertia_at_zero(model: &Model) -> Result<()> {
     for i in 0..n {
         if data.mass_matrix[(i, i)] <= 1e-14 * scale.max(1e-300) {
             return Err(invalid(
-                format!("joint '{}'", model.bodies()[i].joint_name),
+                format!("joint '{}'", model.joint_names().nth(i).unwrap_or("?")),
                 "moves no inertia about its axis at q = 0 (mass matrix singular)",
             ));
         }

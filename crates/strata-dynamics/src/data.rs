@@ -47,22 +47,38 @@ pub struct Data {
     pub qdd: DVector<f64>,
     /// Cholesky factor of `M` used by forward dynamics.
     pub(crate) mass_cholesky: DMatrix<f64>,
+    /// With mimic joints, the algorithms' results per body (one column per moving
+    /// joint) before they are reduced to the coordinates of `q`; empty otherwise.
+    pub(crate) ext: Extended,
+}
+
+/// Per-body (unreduced) `M`, `C`, `g` and RNEA torques of a model with mimic joints:
+/// with `G` the map from `q̇` to the joint velocities of all moving joints, the model's
+/// own are `Gᵀ M G`, `Gᵀ C G`, `Gᵀ g`, `Gᵀ τ`.
+#[derive(Clone, Debug)]
+pub(crate) struct Extended {
+    pub(crate) mass_matrix: DMatrix<f64>,
+    pub(crate) coriolis_matrix: DMatrix<f64>,
+    pub(crate) gravity_torque: DVector<f64>,
+    pub(crate) tau: DVector<f64>,
 }
 
 impl Data {
     /// Allocates the workspace for `model`.
     pub fn new(model: &Model) -> Data {
         let n = model.nv();
+        let nb = model.nbodies();
+        let ne = if model.has_mimic() { nb } else { 0 };
         Data {
-            body_placement: vec![Transform::identity(); n],
-            motion_subspace: vec![Vector6::zeros(); n],
-            motion_subspace_dot: vec![Vector6::zeros(); n],
-            velocity: vec![Vector6::zeros(); n],
-            inertia_world: vec![SpatialInertia::zero(); n],
-            composite: vec![SpatialInertia::zero(); n],
-            composite_factor: vec![CoriolisFactor::default(); n],
-            acc: vec![Vector6::zeros(); n],
-            force: vec![Vector6::zeros(); n],
+            body_placement: vec![Transform::identity(); nb],
+            motion_subspace: vec![Vector6::zeros(); nb],
+            motion_subspace_dot: vec![Vector6::zeros(); nb],
+            velocity: vec![Vector6::zeros(); nb],
+            inertia_world: vec![SpatialInertia::zero(); nb],
+            composite: vec![SpatialInertia::zero(); nb],
+            composite_factor: vec![CoriolisFactor::default(); nb],
+            acc: vec![Vector6::zeros(); nb],
+            force: vec![Vector6::zeros(); nb],
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             mass_matrix: DMatrix::zeros(n, n),
@@ -72,6 +88,12 @@ impl Data {
             tau: DVector::zeros(n),
             qdd: DVector::zeros(n),
             mass_cholesky: DMatrix::zeros(n, n),
+            ext: Extended {
+                mass_matrix: DMatrix::zeros(ne, ne),
+                coriolis_matrix: DMatrix::zeros(ne, ne),
+                gravity_torque: DVector::zeros(ne),
+                tau: DVector::zeros(ne),
+            },
         }
     }
 
@@ -86,8 +108,11 @@ impl Data {
         &self.velocity[i]
     }
 
-    /// Motion subspace (joint axis twist) `S_i` of joint `i` in world coordinates, taken
-    /// at the world origin: `v_i = v_parent + S_i q̇_i`.
+    /// Motion subspace (joint axis twist) `S_i` of the joint of body `i` in world
+    /// coordinates, taken at the world origin: `v_i = v_parent + S_i q̇_i` with `q̇_i` the
+    /// joint's velocity (`multiplier · q̇[dof]` for a mimic joint, see [`Body`]).
+    ///
+    /// [`Body`]: crate::Body
     pub fn motion_subspace(&self, i: usize) -> &Vector6<f64> {
         &self.motion_subspace[i]
     }

@@ -2,7 +2,7 @@
 //!
 //! Both the URDF loader and the in-code [`RobotBuilder`] produce a
 //! [`RobotDescription`]; [`Model::from_description`] validates it, merges fixed joints,
-//! locks joints if asked, and orders the degrees of freedom.
+//! locks joints if asked, resolves mimic joints and orders the degrees of freedom.
 //!
 //! [`Model`]: crate::Model
 //! [`Model::from_description`]: crate::Model::from_description
@@ -102,9 +102,21 @@ pub struct JointDescription {
     pub origin: Transform,
     /// Limits.
     pub limits: JointLimits,
-    /// The joint this one mimics (URDF `<mimic>`), if any. Mimic joints are not
-    /// supported as degrees of freedom yet; such a joint must be locked.
-    pub mimic: Option<String>,
+    /// The joint this one mimics (URDF `<mimic>`), if any: it then moves with that
+    /// joint and is not a coordinate of `q`. Ignored on fixed joints.
+    pub mimic: Option<Mimic>,
+}
+
+/// A mimic relation (URDF `<mimic joint=… multiplier=… offset=…/>`): the follower's
+/// position is `multiplier · q_source + offset`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mimic {
+    /// Name of the source joint.
+    pub joint: String,
+    /// Multiplier (URDF default 1).
+    pub multiplier: f64,
+    /// Offset, in rad or m (URDF default 0).
+    pub offset: f64,
 }
 
 /// A kinematic tree of links and joints. Joint order matters: degrees of freedom are
@@ -191,6 +203,19 @@ impl RobotBuilder {
             limits,
             mimic: None,
         });
+        self
+    }
+
+    /// Makes the joint added last follow `source`: its position is
+    /// `multiplier · q_source + offset` (URDF `<mimic>`). Without a joint it does nothing.
+    pub fn mimic(mut self, source: &str, multiplier: f64, offset: f64) -> Self {
+        if let Some(j) = self.desc.joints.last_mut() {
+            j.mimic = Some(Mimic {
+                joint: source.to_owned(),
+                multiplier,
+                offset,
+            });
+        }
         self
     }
 

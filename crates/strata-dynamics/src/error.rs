@@ -32,6 +32,26 @@ pub enum DynamicsError {
         /// The name asked for.
         name: String,
     },
+    /// A lock of a mimic joint whose source joint is free: the follower moves with its
+    /// source, so only the source can be locked (which locks its followers too).
+    #[error(
+        "joint '{joint}' mimics '{source_joint}' and moves with it: lock '{source_joint}' \
+         instead (that locks its followers too)"
+    )]
+    LockedFollower {
+        /// The mimic joint that was to be locked.
+        joint: String,
+        /// The joint it follows (the independent one, at the end of a chain of mimics).
+        source_joint: String,
+    },
+    /// A mimic joint named where a coordinate of `q` is meant.
+    #[error("joint '{joint}' mimics '{source_joint}' and is not a coordinate of q: use '{source_joint}'")]
+    MimicJoint {
+        /// The mimic joint asked for.
+        joint: String,
+        /// The joint it follows.
+        source_joint: String,
+    },
     /// A vector or matrix argument of the wrong size.
     #[error("dimension mismatch for {what}: expected {expected}, got {got}")]
     Dimension {

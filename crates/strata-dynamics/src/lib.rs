@@ -39,6 +39,7 @@ mod construct;
 pub mod data;
 pub mod description;
 pub mod error;
+mod mimic;
 pub mod model;
 pub mod spatial;
 pub mod urdf;
@@ -51,7 +52,7 @@ pub use algorithms::{
 };
 pub use data::Data;
 pub use description::{
-    JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, RobotBuilder,
+    JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, Mimic, RobotBuilder,
     RobotDescription,
 };
 pub use error::{DynamicsError, Result};

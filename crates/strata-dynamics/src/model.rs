@@ -1,10 +1,12 @@
-//! The immutable robot model: bodies with one degree of freedom each, in depth-first
-//! order, fixed joints merged, plus named frames (every link and every joint).
+//! The immutable robot model: one body per moving joint, in depth-first order, fixed
+//! and locked joints merged, plus named frames (every link and every joint). Each body
+//! moves with one coordinate of `q`: its own, or, for a mimic joint, its source's.
 
 use crate::description::{
     JointDescription, JointKind, JointLimits, LinkInertial, RobotDescription,
 };
 use crate::error::{DynamicsError, Result};
+use crate::mimic::{self, Follows};
 use crate::spatial::{skew, SpatialInertia, Transform};
 use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
 use std::collections::HashMap;
@@ -19,10 +21,23 @@ pub enum DofKind {
 }
 
 /// One moving body of the tree and the joint that moves it.
+///
+/// The joint's position is `multiplier · q[dof] + offset`: for an independent joint
+/// `dof` is its own index in `q` (1 and 0); a mimic joint moves with its source's
+/// coordinate. Body indices and `q` indices are the same until the first mimic joint
+/// in depth-first order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {
-    /// Name of the joint that moves this body (the name of the degree of freedom).
+    /// Name of the joint that moves this body.
     pub joint_name: String,
+    /// Index in `q` of the coordinate that moves this joint.
+    pub dof: usize,
+    /// The joint's position per unit of `q[dof]` (1 unless it mimics another joint).
+    pub multiplier: f64,
+    /// The joint's position at `q[dof] = 0` (0 unless it mimics another joint).
+    pub offset: f64,
+    /// The independent joint this one mimics (URDF `<mimic>`, chains resolved), if any.
+    pub mimics: Option<String>,
     /// Name of the joint's child link (the body frame is that link's frame).
     pub link_name: String,
     /// Parent body; `None` when the parent is the fixed root.
@@ -82,6 +97,10 @@ pub struct Model {
     /// `support[support_start[i]..support_start[i + 1]]` (Pinocchio's "supports").
     support: Vec<usize>,
     support_start: Vec<usize>,
+    /// The body of each coordinate of `q` (its independent joint).
+    dof_body: Vec<usize>,
+    /// Whether some body mimics another joint (body and `q` indices then differ).
+    has_mimic: bool,
 }
 
 const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -270,6 +289,7 @@ fn traverse(
     desc: &RobotDescription,
     topo: &Topology<'_>,
     lock_map: &HashMap<&str, f64>,
+    follows: &[Option<Follows>],
 ) -> Result<(Vec<Body>, Vec<Frame>)> {
     let Topology {
         link_index,
@@ -296,22 +316,13 @@ fn traverse(
         let c = link_index[jd.child.as_str()];
         let (pbody, pplace) = link_attach[p].expect("parent visited before child");
         let joint_frame = pplace.compose(&jd.origin);
-        if let (Some(target), false, false) = (
-            &jd.mimic,
-            matches!(jd.kind, JointKind::Fixed),
-            lock_map.contains_key(jd.name.as_str()),
-        ) {
-            return Err(invalid(
-                format!("joint '{}'", jd.name),
-                format!("mimics joint '{target}': mimic joints are not supported yet; lock it (e.g. --lock {}=0)", jd.name),
-            ));
-        }
         let lock = lock_map.get(jd.name.as_str()).copied();
+        let follows = follows[j].map(|f| (desc.joints[f.source].name.as_str(), f));
         link_attach[c] = Some(attach_joint(
             jd,
             pbody,
             joint_frame,
-            lock,
+            (lock, follows),
             &mut bodies,
             &mut frames,
         ));
@@ -343,13 +354,14 @@ fn traverse(
 }
 
 /// Adds joint `jd` (attached to body `pbody` at `joint_frame`; locked at `lock` if
-/// given) to the bodies and frames, and returns where its child link attaches: the body
-/// it belongs to and its placement in that body.
+/// given; following the named source joint if it mimics one) to the bodies and frames,
+/// and returns where its child link attaches: the body it belongs to and its placement
+/// in that body. The coordinates of `q` are assigned later ([`assign_dofs`]).
 fn attach_joint(
     jd: &JointDescription,
     pbody: Option<usize>,
     joint_frame: Transform,
-    lock: Option<f64>,
+    (lock, follows): (Option<f64>, Option<(&str, Follows)>),
     bodies: &mut Vec<Body>,
     frames: &mut Vec<Frame>,
 ) -> (Option<usize>, Transform) {
@@ -390,6 +402,10 @@ fn attach_joint(
             };
             bodies.push(Body {
                 joint_name: jd.name.clone(),
+                dof: 0,
+                multiplier: follows.map_or(1.0, |(_, f)| f.multiplier),
+                offset: follows.map_or(0.0, |(_, f)| f.offset),
+                mimics: follows.map(|(name, _)| name.to_owned()),
                 link_name: jd.child.clone(),
                 parent: pbody,
                 placement: joint_frame,
@@ -421,9 +437,31 @@ fn attach_joint(
     attached.expect("every joint attaches its child")
 }
 
-/// Subtree ranges, the rejection of joints that move only massless links, and the
-/// precomputed tables: the finished model.
-fn finish(desc: &RobotDescription, bodies: Vec<Body>, frames: Vec<Frame>) -> Result<Model> {
+/// Numbers the coordinates of `q`: the independent joints in body order, and every
+/// follower takes its source's. Returns the body of each coordinate.
+fn assign_dofs(bodies: &mut [Body]) -> Vec<usize> {
+    let mut dof_body = Vec::new();
+    let mut by_name: HashMap<String, usize> = HashMap::new();
+    for (b, body) in bodies.iter_mut().enumerate() {
+        if body.mimics.is_none() {
+            body.dof = dof_body.len();
+            by_name.insert(body.joint_name.clone(), body.dof);
+            dof_body.push(b);
+        }
+    }
+    for body in bodies.iter_mut() {
+        if let Some(source) = &body.mimics {
+            // The source is an independent moving joint: locked sources lock their
+            // followers, so a free follower's source is a body.
+            body.dof = by_name[source.as_str()];
+        }
+    }
+    dof_body
+}
+
+/// Subtree ranges, the coordinates of `q`, the rejection of coordinates that move only
+/// massless links, and the precomputed tables: the finished model.
+fn finish(desc: &RobotDescription, mut bodies: Vec<Body>, frames: Vec<Frame>) -> Result<Model> {
     let n = bodies.len();
     let mut subtree_end: Vec<usize> = (1..=n).collect();
     for i in (0..n).rev() {
@@ -431,14 +469,24 @@ fn finish(desc: &RobotDescription, bodies: Vec<Body>, frames: Vec<Frame>) -> Res
             subtree_end[p] = subtree_end[p].max(subtree_end[i]);
         }
     }
-    for i in 0..n {
-        let massless = bodies[i..subtree_end[i]]
+    let dof_body = assign_dofs(&mut bodies);
+    let massless_subtree = |i: usize| {
+        bodies[i..subtree_end[i]]
             .iter()
-            .all(|b| b.inertia.mass == 0.0 && b.inertia.rotational.norm() == 0.0);
-        if massless {
+            .all(|b| b.inertia.mass == 0.0 && b.inertia.rotational.norm() == 0.0)
+    };
+    for (d, &b) in dof_body.iter().enumerate() {
+        let moved = (0..n).filter(|&i| bodies[i].dof == d && bodies[i].multiplier != 0.0);
+        if moved.clone().all(massless_subtree) {
+            let followers = moved.filter(|&i| i != b).count();
+            let what = if followers > 0 {
+                "moves (with its mimic joints) only massless links"
+            } else {
+                "moves only massless links"
+            };
             return Err(invalid(
-                format!("joint '{}'", bodies[i].joint_name),
-                "moves only massless links, so the mass matrix would be singular",
+                format!("joint '{}'", bodies[b].joint_name),
+                format!("{what}, so the mass matrix would be singular"),
             ));
         }
     }
@@ -459,8 +507,11 @@ fn finish(desc: &RobotDescription, bodies: Vec<Body>, frames: Vec<Frame>) -> Res
         }
         support_start.push(support.len());
     }
+    let has_mimic = bodies.iter().any(|b| b.mimics.is_some());
     let model = Model {
         name: desc.name.clone(),
+        dof_body,
+        has_mimic,
         bodies,
         frames,
         subtree_end,
@@ -478,8 +529,10 @@ impl Model {
     /// constructors ([`Model::from_description_with_locks`]) add the checks that do.
     pub(crate) fn assemble(desc: &RobotDescription, locks: &[(String, f64)]) -> Result<Model> {
         let topo = Topology::new(desc)?;
-        let lock_map = lock_values(desc, &topo.joint_names, locks)?;
-        let (bodies, frames) = traverse(desc, &topo, &lock_map)?;
+        let follows = mimic::resolve(desc, &topo.joint_names)?;
+        let user_locks = lock_values(desc, &topo.joint_names, locks)?;
+        let lock_map = mimic::effective_locks(desc, &follows, &user_locks)?;
+        let (bodies, frames) = traverse(desc, &topo, &lock_map, &follows)?;
         finish(desc, bodies, frames)
     }
 
@@ -488,30 +541,60 @@ impl Model {
         &self.name
     }
 
-    /// Number of degrees of freedom (`q`, `q̇` and `τ` all have this length).
+    /// Number of degrees of freedom (`q`, `q̇` and `τ` all have this length): the moving
+    /// joints that mimic no other.
     pub fn nv(&self) -> usize {
+        self.dof_body.len()
+    }
+
+    /// Number of moving bodies: [`Model::nv`] plus the mimic joints.
+    pub fn nbodies(&self) -> usize {
         self.bodies.len()
     }
 
-    /// The moving bodies, in the order of `q`.
+    /// Whether some moving joint mimics another (then body indices, as in
+    /// [`Model::support`], are not indices of `q`; see [`Body::dof`]).
+    pub fn has_mimic(&self) -> bool {
+        self.has_mimic
+    }
+
+    /// The moving bodies in depth-first order (the order of `q` when no joint mimics
+    /// another).
     pub fn bodies(&self) -> &[Body] {
         &self.bodies
     }
 
-    /// Joint names in the order of `q`.
+    /// Joint names in the order of `q` (mimic joints are not coordinates).
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
-        self.bodies.iter().map(|b| b.joint_name.as_str())
+        self.dof_body
+            .iter()
+            .map(|&b| self.bodies[b].joint_name.as_str())
     }
 
-    /// Index in `q` of the named joint.
+    /// The mimic joints: `(name, source, multiplier, offset)`, with the joint's position
+    /// `multiplier · q_source + offset`.
+    pub fn mimic_joints(&self) -> impl Iterator<Item = (&str, &str, f64, f64)> {
+        self.bodies.iter().filter_map(|b| {
+            let s = b.mimics.as_deref()?;
+            Some((b.joint_name.as_str(), s, b.multiplier, b.offset))
+        })
+    }
+
+    /// Index in `q` of the named joint (a mimic joint is a [`DynamicsError::MimicJoint`]).
     pub fn joint_index(&self, name: &str) -> Result<usize> {
-        self.bodies
-            .iter()
-            .position(|b| b.joint_name == name)
-            .ok_or_else(|| DynamicsError::UnknownName {
+        match self.bodies.iter().find(|b| b.joint_name == name) {
+            Some(b) => match &b.mimics {
+                None => Ok(b.dof),
+                Some(s) => Err(DynamicsError::MimicJoint {
+                    joint: name.to_owned(),
+                    source_joint: s.clone(),
+                }),
+            },
+            None => Err(DynamicsError::UnknownName {
                 kind: "joint",
                 name: name.to_owned(),
-            })
+            }),
+        }
     }
 
     /// All frames (links first where a joint and a link share a name).
@@ -560,7 +643,8 @@ impl Model {
         Ok(self)
     }
 
-    /// Body `i` followed by its ancestors up to the root (indices decrease).
+    /// Body `i` followed by its ancestors up to the root (body indices, decreasing; see
+    /// [`Body::dof`] for their coordinates of `q`).
     #[inline]
     pub fn support(&self, i: usize) -> &[usize] {
         &self.support[self.support_start[i]..self.support_start[i + 1]]

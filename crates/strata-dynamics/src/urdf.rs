@@ -2,11 +2,13 @@
 //!
 //! What real files need and this loader does: links without `<inertial>` are massless;
 //! mesh, material and texture elements are ignored (empty `<texture/>` tags, which
-//! `urdf-rs` rejects, are removed before parsing); joint types `floating`, `planar`,
-//! `spherical` and `<mimic>` joints are reported as unsupported.
+//! `urdf-rs` rejects, are removed before parsing); `<mimic>` is read (multiplier 1 and
+//! offset 0 by default); joint types `floating`, `planar` and `spherical` are reported as
+//! unsupported.
 
 use crate::description::{
-    JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, RobotDescription,
+    JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, Mimic,
+    RobotDescription,
 };
 use crate::error::{DynamicsError, Result};
 use crate::spatial::Transform;
@@ -155,7 +157,11 @@ pub fn description_from_urdf_str(xml: &str, file: &str) -> Result<RobotDescripti
                 velocity: l.velocity.abs(),
                 effort: l.effort.abs(),
             },
-            mimic: j.mimic.as_ref().map(|m| m.joint.clone()),
+            mimic: j.mimic.as_ref().map(|m| Mimic {
+                joint: m.joint.clone(),
+                multiplier: m.multiplier.unwrap_or(1.0),
+                offset: m.offset.unwrap_or(0.0),
+            }),
         });
     }
     Ok(desc)

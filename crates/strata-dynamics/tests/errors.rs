@@ -243,17 +243,20 @@ fn unsupported_joint_types() {
 }
 
 #[test]
-fn mimic_joint_must_be_locked() {
+fn locked_mimic_joint_needs_its_source_locked() {
     let mimic = joint("j2", "revolute", "a", "b").replace(
         "</joint>",
         "<mimic joint=\"j1\" multiplier=\"1\" offset=\"0\"/></joint>",
     );
     let body = arm().replace(&joint("j2", "revolute", "a", "b"), &mimic);
-    expect_urdf_error("mimic", &body, "joint 'j2'", "mimic");
-    // Locked, it loads.
-    let path = write_urdf("mimic_locked", &body);
-    let model = Model::from_urdf_file_with_locks(&path, &[("j2".to_owned(), 0.3)]).unwrap();
-    assert_eq!(model.nv(), 1);
+    let path = write_urdf("mimic", &body);
+    // Free, it follows j1; locked alone, it is an error naming what to lock instead.
+    assert_eq!(Model::from_urdf_file(&path).unwrap().nv(), 1);
+    let err = Model::from_urdf_file_with_locks(&path, &[("j2".to_owned(), 0.3)]).unwrap_err();
+    assert!(
+        matches!(err, DynamicsError::LockedFollower { .. }) && err.to_string().contains("lock 'j1'"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -201,6 +201,11 @@ fn urdf_robot_allocates_nothing() {
             &Model::from_urdf_file_with_locks(&panda, &locks).unwrap(),
             &["panda_hand"],
         );
+        // With the fingers free: a mimic joint (per-body results reduced to q).
+        check(
+            &Model::from_urdf_file(&panda).unwrap(),
+            &["panda_hand", "panda_rightfinger"],
+        );
     }
 }
 

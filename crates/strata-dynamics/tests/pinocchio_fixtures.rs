@@ -158,3 +158,13 @@ fn talos_arm_matches_pinocchio() {
 fn branched_tree_matches_pinocchio() {
     check("tree8");
 }
+
+#[test]
+fn panda_with_mimic_fingers_matches_pinocchio() {
+    check("panda_mimic");
+}
+
+#[test]
+fn mimic_tree_matches_pinocchio() {
+    check("mimic6");
+}

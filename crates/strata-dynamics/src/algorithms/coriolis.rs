@@ -2,13 +2,14 @@
 //! `Ṁ = C + Cᵀ`, and `Ṁ` from it.
 
 use super::crba::composite_inertias;
+use super::reduce::reduce_matrix;
 use crate::data::Data;
 use crate::model::Model;
 use crate::spatial::{ang, CoriolisFactor};
 
 /// Composite Coriolis factors `Bcrb_i` of the subtrees, into `data.composite_factor`.
 pub(super) fn composite_factors(model: &Model, data: &mut Data) {
-    let n = model.nv();
+    let n = model.nbodies();
     for i in 0..n {
         data.composite_factor[i] = CoriolisFactor::new(&data.inertia_world[i], &data.velocity[i]);
     }
@@ -23,12 +24,18 @@ pub(super) fn composite_factors(model: &Model, data: &mut Data) {
 /// Coriolis matrix `C(q, q̇)` into `data.coriolis_matrix`: the factorisation of
 /// Pinocchio's `computeCoriolisMatrix` (Echeandia & Wensing's `B`), for which
 /// `Ṁ = C + Cᵀ` and `C q̇` is the Coriolis/centrifugal vector:
-/// `C = Σ_b J_bᵀ (Y_b J̇_b + B_b J_b)` over bodies `b` with body Jacobians `J_b`.
+/// `C = Σ_b J_bᵀ (Y_b J̇_b + B_b J_b)` over bodies `b` with body Jacobians `J_b`
+/// (with mimic joints, `Gᵀ C_b G` of the per-body matrix, see the module `reduce`).
 pub fn coriolis_matrix(model: &Model, data: &mut Data) {
     composite_inertias(model, data);
     composite_factors(model, data);
-    let n = model.nv();
-    let c = data.coriolis_matrix.as_mut_slice();
+    let n = model.nbodies();
+    let mimic = model.has_mimic();
+    let c = if mimic {
+        data.ext.coriolis_matrix.as_mut_slice()
+    } else {
+        data.coriolis_matrix.as_mut_slice()
+    };
     c.fill(0.0);
     for k in 0..n {
         let s_k = &data.motion_subspace[k];
@@ -47,6 +54,9 @@ pub fn coriolis_matrix(model: &Model, data: &mut Data) {
             c[k + j * n] =
                 a.dot(&data.motion_subspace_dot[j]) + b.dot(&ang(&data.motion_subspace[j]));
         }
+    }
+    if mimic {
+        reduce_matrix(model, &data.ext.coriolis_matrix, &mut data.coriolis_matrix, false);
     }
 }
 

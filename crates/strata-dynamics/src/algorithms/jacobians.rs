@@ -21,9 +21,13 @@ pub enum ReferenceFrame {
 }
 
 /// Column `j` of the local-world-aligned Jacobian of a point `p` (world coordinates)
-/// that moves with a descendant of joint `j`: `(v_j + ω_j × p, ω_j)` for the joint's
+/// that moves with a descendant of body `j`: `(v_j + ω_j × p, ω_j)` for the joint's
 /// world motion subspace `S_j = (v_j, ω_j)`. Columns of joints that do not support the
-/// point are zero; that choice is the caller's (see [`Model::support`]).
+/// point are zero; that choice is the caller's (see [`Model::support`]). This is the
+/// column per unit velocity of body `j`'s joint: in the Jacobian with respect to `q̇`
+/// it belongs to column `bodies()[j].dof`, scaled by `bodies()[j].multiplier` and
+/// added to the other bodies' of that coordinate (the same column unless the model
+/// has mimic joints, [`Model::has_mimic`]).
 #[inline]
 pub fn point_jacobian_column(data: &Data, j: usize, p: &Vector3<f64>) -> Vector6<f64> {
     let s = &data.motion_subspace[j];
@@ -46,7 +50,9 @@ pub fn point_jacobian_column_dot(
     )
 }
 
-/// Frame Jacobian (6 × n, linear rows first) in the chosen reference frame.
+/// Frame Jacobian (6 × n, linear rows first) in the chosen reference frame (with
+/// respect to `q̇`; a mimic joint adds its column, times its multiplier, to its
+/// source's).
 pub fn frame_jacobian<S: StorageMut<f64, U6, Dyn>>(
     model: &Model,
     data: &Data,
@@ -109,13 +115,20 @@ fn frame_jacobian_impl<S: StorageMut<f64, U6, Dyn>>(
     let p_dot = lin(vb) + ang(vb).cross(&p);
     let omega = ang(vb);
     // Columns of the support of `body` are written, all others are zero (columns above
-    // `body` are never in its support: parents come first in depth-first order).
+    // `body` are never in its support: parents come first in depth-first order). With
+    // mimic joints, a body's column is added to its coordinate's, scaled.
     let support = model.support(body);
+    let mimic = model.has_mimic();
+    if mimic {
+        out.fill(0.0);
+    }
     let mut next = 0;
-    for j in (0..n).rev() {
+    for j in (0..model.nbodies()).rev() {
         if next >= support.len() || support[next] != j {
-            for r in 0..6 {
-                out[(r, j)] = 0.0;
+            if !mimic && j < n {
+                for r in 0..6 {
+                    out[(r, j)] = 0.0;
+                }
             }
             continue;
         }
@@ -144,8 +157,15 @@ fn frame_jacobian_impl<S: StorageMut<f64, U6, Dyn>>(
                 }
             }
         };
-        for r in 0..6 {
-            out[(r, j)] = col[r];
+        if mimic {
+            let b = &model.bodies()[j];
+            for r in 0..6 {
+                out[(r, b.dof)] += b.multiplier * col[r];
+            }
+        } else {
+            for r in 0..6 {
+                out[(r, j)] = col[r];
+            }
         }
     }
     Ok(())

@@ -2,6 +2,7 @@
 //! frames read from them.
 
 use super::check_vec;
+use super::reduce::body_rate;
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::{DofKind, Model};
@@ -25,9 +26,14 @@ pub fn update_kinematics(
     for (i, body) in model.bodies().iter().enumerate() {
         let p = &body.placement;
         let axis = body.axis.as_ref();
+        let q_i = if body.mimics.is_some() {
+            body.multiplier * q[body.dof] + body.offset
+        } else {
+            q[body.dof]
+        };
         let local = match body.kind {
             DofKind::Revolute => {
-                let (s, c) = q[i].sin_cos();
+                let (s, c) = q_i.sin_cos();
                 let [pa, paa] = model.rodrigues(i);
                 Transform {
                     rotation: p.rotation + pa * s + paa * (1.0 - c),
@@ -36,7 +42,7 @@ pub fn update_kinematics(
             }
             DofKind::Prismatic => Transform {
                 rotation: p.rotation,
-                translation: p.translation + p.rotation * (axis * q[i]),
+                translation: p.translation + p.rotation * (axis * q_i),
             },
         };
         let (placement, v_parent) = match body.parent {
@@ -48,7 +54,7 @@ pub fn update_kinematics(
             DofKind::Revolute => spatial(&placement.translation.cross(&w), &w),
             DofKind::Prismatic => spatial(&w, &Vector3::zeros()),
         };
-        let v = v_parent + s * qd[i];
+        let v = v_parent + s * body_rate(model, i, qd.as_slice());
         data.motion_subspace[i] = s;
         data.motion_subspace_dot[i] = cross_motion(&v, &s);
         data.velocity[i] = v;

@@ -24,6 +24,7 @@ mod energy;
 mod forward;
 mod jacobians;
 mod kinematics;
+mod reduce;
 mod rnea;
 
 pub use bundle::compute_all_terms;

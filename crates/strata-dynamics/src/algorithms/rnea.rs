@@ -3,6 +3,7 @@
 
 use super::check_vec;
 use super::crba::composite_inertias;
+use super::reduce::{body_rate, reduce_vector};
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
@@ -29,20 +30,37 @@ pub(super) fn gravity_component(y: &SpatialInertia, s: &Vector6<f64>, g: &Vector
 pub fn gravity_torque(model: &Model, data: &mut Data) {
     composite_inertias(model, data);
     let g = model.gravity();
-    for i in 0..model.nv() {
-        data.gravity_torque[i] =
-            gravity_component(&data.composite[i], &data.motion_subspace[i], &g);
+    let mimic = model.has_mimic();
+    let out = if mimic {
+        &mut data.ext.gravity_torque
+    } else {
+        &mut data.gravity_torque
+    };
+    for i in 0..model.nbodies() {
+        out[i] = gravity_component(&data.composite[i], &data.motion_subspace[i], &g);
+    }
+    if mimic {
+        reduce_vector(model, &data.ext.gravity_torque, &mut data.gravity_torque);
     }
 }
 
 /// Sums body forces over subtrees and projects them on the joints, into `data.tau`.
 fn backward_torques(model: &Model, data: &mut Data) {
-    for i in (0..model.nv()).rev() {
-        data.tau[i] = data.motion_subspace[i].dot(&data.force[i]);
+    let mimic = model.has_mimic();
+    let tau = if mimic {
+        &mut data.ext.tau
+    } else {
+        &mut data.tau
+    };
+    for i in (0..model.nbodies()).rev() {
+        tau[i] = data.motion_subspace[i].dot(&data.force[i]);
         if let Some(p) = model.bodies()[i].parent {
             let f = data.force[i];
             data.force[p] += f;
         }
+    }
+    if mimic {
+        reduce_vector(model, &data.ext.tau, &mut data.tau);
     }
 }
 
@@ -59,9 +77,9 @@ pub(super) fn rnea_unchecked(model: &Model, data: &mut Data, qdd: Option<&[f64]>
     let a0 = gravity_acceleration(model);
     for (i, body) in model.bodies().iter().enumerate() {
         let a_parent = body.parent.map_or(a0, |p| data.acc[p]);
-        let qdd_i = qdd.map_or(0.0, |a| a[i]);
-        let a =
-            a_parent + data.motion_subspace_dot[i] * data.qd[i] + data.motion_subspace[i] * qdd_i;
+        let qdd_i = qdd.map_or(0.0, |a| body_rate(model, i, a));
+        let qd_i = body_rate(model, i, data.qd.as_slice());
+        let a = a_parent + data.motion_subspace_dot[i] * qd_i + data.motion_subspace[i] * qdd_i;
         data.acc[i] = a;
         let y = &data.inertia_world[i];
         let v = &data.velocity[i];
