@@ -33,7 +33,8 @@ pub struct DynamicsArgs {
     /// Frame to report J, J̇ and placement for (repeatable; adds to the states file's).
     #[arg(long = "frame", value_name = "NAME")]
     frames: Vec<String>,
-    /// Print the joint names in the order of q, one per line, and exit.
+    /// Print the joint names in the order of q, one per line, and exit (mimic joints,
+    /// which move with their source, are not coordinates of q).
     #[arg(long)]
     list_joints: bool,
     /// Print the frame names, one per line, and exit.
@@ -131,7 +132,14 @@ fn load_model(args: &DynamicsArgs) -> Result<(Model, DVector<f64>), String> {
     let locks = parse_locks(&args.locks)?;
     let (mut model, q0) = match &args.urdf {
         Some(path) => {
-            let m = Model::from_urdf_file_with_locks(path, &locks).map_err(|e| e.to_string())?;
+            let m = Model::from_urdf_file_with_locks(path, &locks).map_err(|e| match e {
+                dyn_::DynamicsError::LockedFollower {
+                    ref source_joint, ..
+                } => {
+                    format!("{}: {e} (--lock {source_joint}=VALUE)", path.display())
+                }
+                e => e.to_string(),
+            })?;
             let n = m.nv();
             (m, DVector::zeros(n))
         }
@@ -266,9 +274,16 @@ pub fn run(args: &DynamicsArgs) -> Result<(), String> {
         }));
     }
     let g = model.gravity();
+    let mimic: Vec<Value> = model
+        .mimic_joints()
+        .map(|(joint, source, multiplier, offset)| {
+            json!({"joint": joint, "source": source, "multiplier": multiplier, "offset": offset})
+        })
+        .collect();
     let doc = json!({
         "robot": model.name(),
         "joints": model.joint_names().collect::<Vec<_>>(),
+        "mimic": mimic,
         "frames": frame_names,
         "gravity": [g.x, g.y, g.z],
         "states": out_states,

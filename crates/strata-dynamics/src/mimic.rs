@@ -29,7 +29,11 @@ pub(crate) fn resolve(
 ) -> Result<Vec<Option<Follows>>> {
     let direct = |j: usize| -> Result<Option<(usize, f64, f64)>> {
         let jd = &desc.joints[j];
-        let Some(m) = jd.mimic.as_ref().filter(|_| !matches!(jd.kind, JointKind::Fixed)) else {
+        let Some(m) = jd
+            .mimic
+            .as_ref()
+            .filter(|_| !matches!(jd.kind, JointKind::Fixed))
+        else {
             return Ok(None);
         };
         let el = || format!("joint '{}' <mimic>", jd.name);
@@ -37,7 +41,10 @@ pub(crate) fn resolve(
             .get(m.joint.as_str())
             .ok_or_else(|| invalid(el(), format!("mimics unknown joint '{}'", m.joint)))?;
         if matches!(desc.joints[s].kind, JointKind::Fixed) {
-            return Err(invalid(el(), format!("mimics '{}', a fixed joint", m.joint)));
+            return Err(invalid(
+                el(),
+                format!("mimics '{}', a fixed joint", m.joint),
+            ));
         }
         if !m.multiplier.is_finite() || !m.offset.is_finite() {
             return Err(invalid(el(), "non-finite multiplier or offset"));

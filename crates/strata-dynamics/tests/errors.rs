@@ -254,7 +254,8 @@ fn locked_mimic_joint_needs_its_source_locked() {
     assert_eq!(Model::from_urdf_file(&path).unwrap().nv(), 1);
     let err = Model::from_urdf_file_with_locks(&path, &[("j2".to_owned(), 0.3)]).unwrap_err();
     assert!(
-        matches!(err, DynamicsError::LockedFollower { .. }) && err.to_string().contains("lock 'j1'"),
+        matches!(err, DynamicsError::LockedFollower { .. })
+            && err.to_string().contains("lock 'j1'"),
         "{err}"
     );
 }

@@ -67,10 +67,21 @@ fn mimic6_is_the_constrained_free_model() {
     let free = freed(&desc);
     assert_eq!(model.joint_names().collect::<Vec<_>>(), ["j1", "j2", "j4"]);
     assert_eq!(model.nbodies(), 6);
-    let bodies: Vec<_> = model.bodies().iter().map(|b| (b.joint_name.as_str(), b.dof)).collect();
+    let bodies: Vec<_> = model
+        .bodies()
+        .iter()
+        .map(|b| (b.joint_name.as_str(), b.dof))
+        .collect();
     assert_eq!(
         bodies,
-        [("j1", 0), ("j2", 1), ("j3", 1), ("j4", 2), ("j6", 1), ("j5", 2)]
+        [
+            ("j1", 0),
+            ("j2", 1),
+            ("j3", 1),
+            ("j4", 2),
+            ("j6", 1),
+            ("j5", 2)
+        ]
     );
     let (g, o) = map(&model);
     let (mut data, mut fdata) = (Data::new(&model), Data::new(&free));
@@ -99,17 +110,33 @@ fn mimic6_is_the_constrained_free_model() {
         let gt = g.transpose();
         let pairs = [
             (data.mass_matrix.clone(), &gt * &fdata.mass_matrix * &g),
-            (data.coriolis_matrix.clone(), &gt * &fdata.coriolis_matrix * &g),
-            (data.mass_matrix_dot.clone(), &gt * &fdata.mass_matrix_dot * &g),
-            (col(&data.gravity_torque), col(&(&gt * &fdata.gravity_torque))),
+            (
+                data.coriolis_matrix.clone(),
+                &gt * &fdata.coriolis_matrix * &g,
+            ),
+            (
+                data.mass_matrix_dot.clone(),
+                &gt * &fdata.mass_matrix_dot * &g,
+            ),
+            (
+                col(&data.gravity_torque),
+                col(&(&gt * &fdata.gravity_torque)),
+            ),
             (col(&data.tau), col(&(&gt * &fdata.tau))),
         ];
         for (ours, want) in &pairs {
             worst = worst.max(rel(ours, want));
         }
-        assert_eq!(data.mass_matrix, data.mass_matrix.transpose(), "M exactly symmetric");
+        assert_eq!(
+            data.mass_matrix,
+            data.mass_matrix.transpose(),
+            "M exactly symmetric"
+        );
         for name in ["tip3", "tip5", "l6", "l2", "j3", "base"] {
-            let (f, ff) = (model.frame_index(name).unwrap(), free.frame_index(name).unwrap());
+            let (f, ff) = (
+                model.frame_index(name).unwrap(),
+                free.frame_index(name).unwrap(),
+            );
             for r in [
                 ReferenceFrame::World,
                 ReferenceFrame::Local,
@@ -137,19 +164,25 @@ fn mimic6_is_the_constrained_free_model() {
             data.gravity_torque.clone(),
         );
         compute_all_terms(&model, &mut data, &q, &qd).unwrap();
-        assert_eq!((m, c, md, gv), (
-            data.mass_matrix.clone(),
-            data.coriolis_matrix.clone(),
-            data.mass_matrix_dot.clone(),
-            data.gravity_torque.clone()
-        ));
+        assert_eq!(
+            (m, c, md, gv),
+            (
+                data.mass_matrix.clone(),
+                data.coriolis_matrix.clone(),
+                data.mass_matrix_dot.clone(),
+                data.gravity_torque.clone()
+            )
+        );
         // Forward dynamics inverts RNEA.
         rnea(&model, &mut data, &qdd).unwrap();
         let tau = data.tau.clone();
         forward_dynamics(&model, &mut data, &tau).unwrap();
         worst = worst.max((&data.qdd - &qdd).amax());
     }
-    assert!(worst < 1e-12, "largest deviation from the reduced free model: {worst:e}");
+    assert!(
+        worst < 1e-12,
+        "largest deviation from the reduced free model: {worst:e}"
+    );
 }
 
 #[test]
@@ -222,13 +255,23 @@ fn locking_a_source_locks_its_followers() {
             if joint == "panda_finger_joint2" && source_joint == "panda_finger_joint1"),
         "{err:?}"
     );
-    assert!(err.to_string().contains("lock 'panda_finger_joint1' instead"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("lock 'panda_finger_joint1' instead"),
+        "{err}"
+    );
     let err = lock(&[("panda_finger_joint1", 0.02), ("panda_finger_joint2", 0.0)]).unwrap_err();
     assert!(err.to_string().contains("puts it at 0.02"), "{err}");
     // The follower's child is where the source puts it.
-    let (mut data, f) = (Data::new(&source), source.frame_index("panda_rightfinger").unwrap());
+    let (mut data, f) = (
+        Data::new(&source),
+        source.frame_index("panda_rightfinger").unwrap(),
+    );
     let free = Model::from_urdf_file(panda()).unwrap();
-    let (mut fdata, ff) = (Data::new(&free), free.frame_index("panda_rightfinger").unwrap());
+    let (mut fdata, ff) = (
+        Data::new(&free),
+        free.frame_index("panda_rightfinger").unwrap(),
+    );
     let q = DVector::from_column_slice(&[0.1, -0.2, 0.3, -1.5, 0.2, 1.1, 0.4]);
     let mut fq = DVector::zeros(8);
     fq.rows_mut(0, 7).copy_from(&q);
@@ -254,7 +297,9 @@ fn chain(mimics: &[(&str, &str, f64, f64)]) -> RobotDescription {
         let child = format!("l{k}");
         b = b.link(&child, mass).joint(
             name,
-            JointKind::Revolute { axis: nalgebra::Vector3::z() },
+            JointKind::Revolute {
+                axis: nalgebra::Vector3::z(),
+            },
             &parent,
             &child,
             Transform::from_xyz_rpy([0.2, 0.0, 0.0], [0.0, 0.3, 0.0]),
@@ -283,7 +328,10 @@ fn chains_of_mimics_compose() {
 fn bad_mimics_are_errors() {
     let err = |d: RobotDescription| Model::from_description(&d).unwrap_err().to_string();
     let e = err(chain(&[("b", "nope", 1.0, 0.0)]));
-    assert!(e.contains("joint 'b' <mimic>") && e.contains("unknown joint 'nope'"), "{e}");
+    assert!(
+        e.contains("joint 'b' <mimic>") && e.contains("unknown joint 'nope'"),
+        "{e}"
+    );
     let e = err(chain(&[("b", "c", 1.0, 0.0), ("c", "b", 1.0, 0.0)]));
     assert!(e.contains("cycle"), "{e}");
     let e = err(chain(&[("b", "a", f64::NAN, 0.0)]));

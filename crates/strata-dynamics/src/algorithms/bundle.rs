@@ -49,14 +49,23 @@ pub fn compute_all_terms(
     };
     // With mimic joints, the per-body results are reduced to the coordinates of q.
     let out = if mimic {
-        (&mut ext.mass_matrix, &mut ext.coriolis_matrix, &mut ext.gravity_torque)
+        (
+            &mut ext.mass_matrix,
+            &mut ext.coriolis_matrix,
+            &mut ext.gravity_torque,
+        )
     } else {
         (mass_matrix, coriolis_matrix, gravity_torque)
     };
     mass_and_coriolis(n, model, &terms, out, &g, gravity_free);
     if mimic {
         reduce_matrix(model, &data.ext.mass_matrix, &mut data.mass_matrix, true);
-        reduce_matrix(model, &data.ext.coriolis_matrix, &mut data.coriolis_matrix, false);
+        reduce_matrix(
+            model,
+            &data.ext.coriolis_matrix,
+            &mut data.coriolis_matrix,
+            false,
+        );
         reduce_vector(model, &data.ext.gravity_torque, &mut data.gravity_torque);
     }
     mass_matrix_dot_from_coriolis(data);

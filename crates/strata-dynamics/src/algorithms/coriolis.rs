@@ -56,7 +56,12 @@ pub fn coriolis_matrix(model: &Model, data: &mut Data) {
         }
     }
     if mimic {
-        reduce_matrix(model, &data.ext.coriolis_matrix, &mut data.coriolis_matrix, false);
+        reduce_matrix(
+            model,
+            &data.ext.coriolis_matrix,
+            &mut data.coriolis_matrix,
+            false,
+        );
     }
 }
 

@@ -113,10 +113,14 @@ fn joint_torques(cx: &Ctx, at: &str, jt: &JointTorquesFile, model: &Model) -> Re
         JointTorquesFile::Named(m) => {
             let mut v = DVector::zeros(n);
             for (name, val) in m {
-                let i = model.joint_index(name).or_else(|_| {
+                let i = model.joint_index(name).or_else(|e| {
+                    let why = match e {
+                        e @ strata_dynamics::DynamicsError::MimicJoint { .. } => e.to_string(),
+                        _ => format!("unknown joint '{name}'"),
+                    };
                     cx.err(
                         format!("{at}.joint_torques"),
-                        format!("unknown joint '{name}' (joints: {})", joint_list(model)),
+                        format!("{why} (joints: {})", joint_list(model)),
                     )
                 })?;
                 v[i] = *val;

@@ -89,7 +89,7 @@ impl TaskCx<'_> {
                     ("rotational_stiffness", tf.rotational_stiffness.is_some()),
                     ("target_rotation", tf.target_rotation.is_some()),
                 ])?;
-                let frame = self.frame()?;
+                let frame = self.frame(true)?;
                 let axes = axes_of(self.cx, &self.at, &tf.axes)?;
                 let k = self.stiffness(axes.len(), false)?;
                 let kind = TaskKind::Position { frame, axes };
@@ -103,7 +103,7 @@ impl TaskCx<'_> {
                     ("rotational_stiffness", tf.rotational_stiffness.is_some()),
                     ("target_rotation", tf.target_rotation.is_some()),
                 ])?;
-                let frame = self.frame()?;
+                let frame = self.frame(false)?;
                 let k = self.stiffness(3, true)?;
                 let kind = TaskKind::Orientation { frame };
                 tasks.push(self.task(kind, k, tf.target.as_ref(), &self.at)?);
@@ -136,7 +136,7 @@ impl TaskCx<'_> {
                     ("rotational_stiffness", tf.rotational_stiffness.is_some()),
                     ("target_rotation", tf.target_rotation.is_some()),
                 ])?;
-                let frame = self.frame()?;
+                let frame = self.frame(true)?;
                 let rows = self.rows()?;
                 let k = self.stiffness(1, false)?;
                 let kind = TaskKind::Manipulability { frame, rows };
@@ -154,7 +154,7 @@ impl TaskCx<'_> {
             ("joints", tf.joints.is_some()),
             ("axes", tf.axes.is_some()),
         ])?;
-        let frame = self.frame()?;
+        let frame = self.frame(true)?;
         let kt = self.stiffness(3, false)?;
         if matches!(kt, Stiffness::Unilateral { .. }) {
             return self.cx.err(
@@ -194,15 +194,49 @@ impl TaskCx<'_> {
         Ok(())
     }
 
-    /// The task's frame, which must exist.
-    fn frame(&self) -> Res<String> {
-        match &self.tf.frame {
-            Some(f) => {
-                frame_index(self.cx, &format!("{}.frame", self.at), self.model, f)?;
-                Ok(f.clone())
-            }
-            None => self.cx.err(&self.at, "needs `frame`"),
+    /// The task's frame, which must exist. With `columns` (position, pose and
+    /// manipulability tasks, which write one Jacobian column per joint supporting the
+    /// frame), no joint moving the frame may mimic another or come after one in the joint
+    /// order: those tasks do not take mimic joints into account.
+    fn frame(&self, columns: bool) -> Res<String> {
+        let Some(f) = &self.tf.frame else {
+            return self.cx.err(&self.at, "needs `frame`");
+        };
+        let at = format!("{}.frame", self.at);
+        let index = frame_index(self.cx, &at, self.model, f)?;
+        let support = match self.model.frames()[index].body {
+            Some(b) if columns => self.model.support(b),
+            _ => &[],
+        };
+        let bodies = self.model.bodies();
+        if support
+            .iter()
+            .any(|&k| bodies[k].dof != k || bodies[k].mimics.is_some())
+        {
+            let mimic: Vec<String> = self
+                .model
+                .mimic_joints()
+                .map(|(j, s, ..)| format!("'{j}' (follows '{s}')"))
+                .collect();
+            let sources: Vec<String> = {
+                let mut s: Vec<&str> = self.model.mimic_joints().map(|(_, s, ..)| s).collect();
+                s.sort_unstable();
+                s.dedup();
+                s.iter().map(|s| format!("{s} = 0.0")).collect()
+            };
+            return self.cx.err(
+                at,
+                format!(
+                    "frame '{f}' is moved by, or after, mimic joints ({}), which this task \
+                     kind does not handle yet; lock their sources (`locks = {{ {} }}` in \
+                     [robot], which locks the followers too) or use an orientation or \
+                     joint task",
+                    mimic.join(", "),
+                    sources.join(", ")
+                ),
+            );
         }
+        Ok(f.clone())
     }
 
     /// The task's stiffness for dimension `dim`.
@@ -371,10 +405,11 @@ fn joint_names(
     }
     for name in &list {
         if !all.contains(name) {
-            return cx.err(
-                at,
-                format!("unknown joint '{name}' (joints: {})", all.join(", ")),
-            );
+            let why = match model.joint_index(name) {
+                Err(e @ strata_dynamics::DynamicsError::MimicJoint { .. }) => e.to_string(),
+                _ => format!("unknown joint '{name}'"),
+            };
+            return cx.err(at, format!("{why} (joints: {})", all.join(", ")));
         }
     }
     let mut dedup = list.clone();

@@ -5,7 +5,7 @@ use crate::scenario::error::Res;
 use crate::scenario::file::RobotFile;
 use nalgebra::{DVector, Vector3};
 use std::path::{Path, PathBuf};
-use strata_dynamics::{builtin, Data, Model};
+use strata_dynamics::{builtin, Data, DynamicsError, Model};
 
 /// The validated robot.
 pub(super) struct Robot {
@@ -55,8 +55,19 @@ pub(super) fn robot(cx: &Ctx, r: &RobotFile, base: Option<&Path>) -> Res<Robot> 
             if locks.iter().any(|(_, v)| !v.is_finite()) {
                 return cx.err("robot.locks", "lock positions must be finite");
             }
-            let m = Model::from_urdf_file_with_locks(&p, &locks)
-                .or_else(|e| cx.err("robot.urdf", e.to_string()))?;
+            let m = Model::from_urdf_file_with_locks(&p, &locks).or_else(|e| match e {
+                DynamicsError::LockedFollower {
+                    ref source_joint, ..
+                } => cx.err(
+                    "robot.locks",
+                    format!("{e} (`locks = {{ {source_joint} = 0.0 }}`)"),
+                ),
+                DynamicsError::UnknownName { .. } => cx.err(
+                    "robot.locks",
+                    format!("{e}: not a joint of {}", p.display()),
+                ),
+                e => cx.err("robot.urdf", e.to_string()),
+            })?;
             (m, p.display().to_string(), None)
         }
     };
