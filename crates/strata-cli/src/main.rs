@@ -24,7 +24,7 @@ enum Command {
     Run(sim_cmd::RunArgs),
     /// Reproduce a result of the paper: runs the three controllers on `paper-sim`
     /// (Section V-A) or `paper-experiment` (Section V-B) in both modes and writes their
-    /// logs, Figs. 4–8 and the report with the paper's checks.
+    /// logs, five figures and the report with the paper's checks.
     Reproduce(sim_cmd::ReproduceArgs),
     /// List the embedded scenarios.
     Scenarios,

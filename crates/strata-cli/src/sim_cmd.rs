@@ -26,6 +26,10 @@ pub struct RunArgs {
     /// Integration mode (default: the scenario's).
     #[arg(long, value_parser = ["continuous", "sampled"])]
     mode: Option<String>,
+    /// Log every control period (default: the scenario's `log_every`, about 100 Hz when
+    /// it gives none). The energy audit uses every period either way.
+    #[arg(long)]
+    full_log: bool,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -37,13 +41,18 @@ pub struct ReproduceArgs {
     /// What to reproduce: `paper-sim` (Section V-A; with the decoupling checks),
     /// `paper-experiment` (Section V-B in simulation; with sampled mode at 200 Hz) or
     /// `all` (both, into `out/<name>`). Each writes per-controller logs and summaries in
-    /// both modes, Figs. 4–8 (`fig4_energies` … `fig8_deviations`, PNG and SVG),
-    /// `report.md` and `study.json`.
+    /// both modes, five figures (`energies`, `errors`, `level_energies`,
+    /// `level_potentials`, `deviations`; PNG and SVG; the report names the paper's figure
+    /// each corresponds to), `report.md` and `study.json`.
     #[arg(value_parser = ["paper-sim", "paper-experiment", "all"])]
     what: String,
     /// Output directory (default: `out/<what>`; with `all`: `DIR/<name>` for each).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Log every control period (default: the scenario's `log_every`, about 100 Hz when
+    /// it gives none). The energy audit uses every period either way.
+    #[arg(long)]
+    full_log: bool,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -189,6 +198,9 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     };
     let kinds = kinds_of(&args.controller, &sc);
     let mut sc = sc;
+    if args.full_log {
+        sc.log_every = 1;
+    }
     // A controller asked for on the command line that the file did not list must still
     // be buildable (e.g. it needs tanks the file does not give).
     for &k in &kinds {
@@ -226,7 +238,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), String> {
         vec![args.what.as_str()]
     };
     for name in names {
-        let sc = Scenario::load(name).map_err(|e| e.to_string())?;
+        let mut sc = Scenario::load(name).map_err(|e| e.to_string())?;
+        if args.full_log {
+            sc.log_every = 1;
+        }
         let out = match (&args.out, args.what == "all") {
             (Some(o), true) => o.join(name),
             (Some(o), false) => o.clone(),

@@ -43,6 +43,7 @@ mod mimic;
 pub mod model;
 pub mod spatial;
 pub mod urdf;
+mod xml_check;
 
 pub use algorithms::{
     compute_all_terms, coriolis_matrix, crba, forward_dynamics, frame_jacobian, frame_jacobian_dot,

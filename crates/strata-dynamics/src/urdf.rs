@@ -61,8 +61,16 @@ fn pose(p: &urdf_rs::Pose) -> Transform {
     Transform::from_xyz_rpy(p.xyz.0, p.rpy.0)
 }
 
-/// Parses URDF text; `file` names the source in error messages.
+/// Parses URDF text; `file` names the source in error messages. Text that is not
+/// well-formed XML, wherever the fault is, is an error giving its line and column.
 pub fn description_from_urdf_str(xml: &str, file: &str) -> Result<RobotDescription> {
+    if let Err(f) = crate::xml_check::check_well_formed(xml) {
+        return Err(urdf_err(
+            file,
+            format!("line {}, column {}", f.line, f.column),
+            format!("not well-formed XML: {}", f.message),
+        ));
+    }
     let cleaned = strip_textures(xml);
     let robot = urdf_rs::read_from_string(&cleaned)
         .map_err(|e| urdf_err(file, "<robot>", format!("cannot parse URDF: {e}")))?;

@@ -108,8 +108,10 @@ fn missing_file() {
 
 #[test]
 fn malformed_xml() {
+    // `write_urdf` puts `body` on line 3 (after the declaration and `<robot>`).
     let body = "<link name=\"base\"><link name=\"a\"></link>"; // unclosed <link>
-    expect_urdf_error("bad_xml", body, "<robot>", "cannot parse");
+                                                               // The unclosed <link> shows at `</robot>`, line 4.
+    expect_urdf_error("bad_xml", body, "line 4, column 8", "not well-formed XML");
     expect_urdf_error(
         "not_a_number",
         &arm().replace("value=\"1.0\"", "value=\"heavy\""),
@@ -121,6 +123,56 @@ fn malformed_xml() {
         &arm().replace("\"revolute\"", "\"banana\""),
         "<robot>",
         "cannot parse",
+    );
+}
+
+/// Every file that is not well-formed XML is rejected with the line and column of the
+/// fault, also where the fault is inside elements Strata does not read.
+#[test]
+fn xml_faults_have_a_line_and_column() {
+    let visual = |inner: &str| {
+        format!(
+            "{}\n<link name=\"c\">\n  <visual>{inner}</visual>\n</link>",
+            arm()
+        )
+    };
+    let cases = [
+        // Mismatched tags inside a <visual> (ignored by the dynamics).
+        (
+            "mismatched",
+            visual("<geometry><box size=\"1 1 1\"></geometry>"),
+        ),
+        (
+            "duplicate_attribute",
+            visual("<material name=\"a\" name=\"b\"/>"),
+        ),
+        ("unquoted_attribute", visual("<material name=a/>")),
+        ("undefined_entity", visual("&nbsp;")),
+        ("stray_lt", visual("a < b")),
+    ];
+    for (name, body) in cases {
+        let path = write_urdf(name, &body);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let line = 1 + text.lines().position(|l| l.contains("<visual>")).unwrap();
+        let err = Model::from_urdf_file(&path).unwrap_err();
+        let DynamicsError::Urdf {
+            element, reason, ..
+        } = &err
+        else {
+            panic!("{name}: {err:?}");
+        };
+        assert!(
+            element.starts_with(&format!("line {line}, column ")),
+            "{name}: {err}"
+        );
+        assert!(reason.starts_with("not well-formed XML: "), "{name}: {err}");
+    }
+    // Text after the root element.
+    let xml = "<?xml version=\"1.0\"?>\n<robot name=\"r\"><link name=\"a\"/></robot>\n<robot/>\n";
+    let err = strata_dynamics::urdf::description_from_urdf_str(xml, "two_roots").unwrap_err();
+    assert!(
+        err.to_string().contains("two_roots: line 3, column"),
+        "{err}"
     );
 }
 

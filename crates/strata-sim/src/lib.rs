@@ -48,5 +48,7 @@ pub use scenario::{
     controller_name, parse_controller, Mode, PaperChecks, Scenario, ScenarioError, EMBEDDED,
 };
 pub use sim::{simulate, Run};
-pub use study::{run_study, write_run, write_study, OutputError, Study, StudyOptions};
+pub use study::{
+    run_study, write_run, write_study, Figure, OutputError, Study, StudyOptions, FIGURES,
+};
 pub use summary::{IntegratorCheck, Summary};

@@ -10,7 +10,7 @@
 
 use crate::controller_io as cio;
 use crate::log::{Audit, Log, NOISE_THRESHOLD};
-use crate::metrics::settling;
+use crate::metrics::Settling;
 use crate::scenario::{controller_name, Mode, Scenario};
 use crate::summary::{LevelSummary, Summary};
 use nalgebra::DVector;
@@ -144,12 +144,16 @@ pub struct Recorder {
     first_levels: Vec<f64>,
     tanks: Vec<f64>,
     last_kinetic: f64,
+    settling: Vec<Settling>,
 }
 
 impl Recorder {
     /// A recorder for `ctrl` (already evaluated once) of kind `kind` on `n` joints.
-    pub fn new(kind: ControllerKind, n: usize, ctrl: &Controller, rows_hint: usize) -> Self {
-        let (lay, names) = Layout::new(n, ctrl);
+    pub fn new(kind: ControllerKind, sc: &Scenario, ctrl: &Controller, rows_hint: usize) -> Self {
+        let (lay, names) = Layout::new(sc.model.nv(), ctrl);
+        let settling = (0..lay.levels)
+            .map(|i| Settling::new(&sc.levels[i], lay.coord_lens[i]))
+            .collect();
         let r = lay.levels;
         let ncols = lay.ncols;
         Self {
@@ -168,6 +172,7 @@ impl Recorder {
             first_levels: vec![0.0; r],
             tanks: vec![0.0; r],
             last_kinetic: 0.0,
+            settling,
         }
     }
 
@@ -207,6 +212,7 @@ impl Recorder {
                 self.min_tank[i] = self.min_tank[i].min(tank);
             }
             self.rank_min[i] = self.rank_min[i].min(l.rank);
+            self.settling[i].push(t, l.x, l.target);
             self.rank_max[i] = self.rank_max[i].max(l.rank);
             if self.first_total.is_none() {
                 self.first_levels[i] = s;
@@ -312,8 +318,7 @@ impl Recorder {
             .map(|i| {
                 let a = &self.levels[i];
                 let l = cio::level(ctrl, i);
-                let (settling_time, overshoot) =
-                    settling(&self.log, i + 1, self.lay.coord_lens[i], &sc.levels[i]);
+                let (settling_time, overshoot) = self.settling[i].result();
                 LevelSummary {
                     level: i + 1,
                     name: sc.levels[i].name.clone(),

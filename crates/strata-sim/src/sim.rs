@@ -53,7 +53,6 @@ pub fn simulate(
     progress: &mut dyn FnMut(f64),
 ) -> SimResult<Run> {
     let start = Instant::now();
-    let n = sc.model.nv();
     let mut ctrl =
         Controller::new(sc.model.clone(), sc.controller_config(kind)).map_err(control_at(0.0))?;
     let (q, qd) = (sc.q0.clone(), sc.qd0.clone());
@@ -61,7 +60,7 @@ pub fn simulate(
     let periods = sc.control_steps();
     let mut lp = Loop {
         sc,
-        rec: Recorder::new(kind, n, &ctrl, periods / sc.log_every + 2),
+        rec: Recorder::new(kind, sc, &ctrl, periods / sc.log_every + 2),
         books: Books::default(),
         next_setpoint: 0,
         report_every: (periods / 100).max(1),

@@ -87,9 +87,10 @@ pub struct RatesFile {
     /// RK4 steps per control period (the integration step is `1 / (control · substeps)`).
     #[serde(default = "one")]
     pub substeps: usize,
-    /// Log every k-th control period.
-    #[serde(default = "one")]
-    pub log_every: usize,
+    /// Log every k-th control period (default: about 100 Hz, see
+    /// [`crate::scenario::default_log_every`]).
+    #[serde(default)]
+    pub log_every: Option<usize>,
 }
 
 fn default_rate() -> f64 {
@@ -104,7 +105,7 @@ impl Default for RatesFile {
         Self {
             control: default_rate(),
             substeps: 1,
-            log_every: 1,
+            log_every: None,
         }
     }
 }

@@ -23,4 +23,6 @@ pub use error::ScenarioError;
 pub use extends::EXTENDS;
 pub use file::ScenarioFile;
 pub use names::{controller_name, parse_controller, Mode, PaperChecks};
-pub use types::{LevelDef, Scenario, Setpoint, TaskDef, TaskKind};
+pub use types::{
+    default_log_every, LevelDef, Scenario, Setpoint, TaskDef, TaskKind, DEFAULT_LOG_RATE,
+};

@@ -154,7 +154,8 @@ pub struct Scenario {
     pub control_rate: f64,
     /// RK4 steps per control period.
     pub substeps: usize,
-    /// Log every k-th control period.
+    /// Log every k-th control period (`log.csv`, figures; the energy audit and the
+    /// summary's extremes use every period).
     pub log_every: usize,
     /// Clutch.
     pub clutch: Clutch,
@@ -234,4 +235,20 @@ impl Scenario {
     pub fn control_steps(&self) -> usize {
         (self.duration * self.control_rate).round() as usize
     }
+
+    /// The scenario at another control rate with the same log interval in time
+    /// (`log_every` scaled; a scenario that logs every period still does).
+    pub fn log_every_at(&self, rate: f64) -> usize {
+        ((self.log_every as f64 * rate / self.control_rate).round() as usize).max(1)
+    }
+}
+
+/// The log rate a scenario gets when it gives no `log_every` (Hz). The energy audit
+/// does not depend on it: it uses every control period.
+pub const DEFAULT_LOG_RATE: f64 = 100.0;
+
+/// `log_every` for a control rate when the scenario gives none: every period that
+/// keeps the log at about [`DEFAULT_LOG_RATE`] (every period at or below it).
+pub fn default_log_every(control_rate: f64) -> usize {
+    ((control_rate / DEFAULT_LOG_RATE).round() as usize).max(1)
 }

@@ -4,9 +4,8 @@
 //! Layout of the output directory `DIR`:
 //!
 //! - `DIR/<controller>/log.csv`, `DIR/<controller>/summary.json` (one per controller);
-//! - `DIR/fig4_energies.{png,svg}`, `DIR/fig5_errors.{png,svg}`,
-//!   `DIR/fig6_level_energies.{png,svg}`, `DIR/fig7_level_potentials.{png,svg}`,
-//!   `DIR/fig8_deviations.{png,svg}`;
+//! - `DIR/energies.{png,svg}`, `DIR/errors.{png,svg}`, `DIR/level_energies.{png,svg}`,
+//!   `DIR/level_potentials.{png,svg}`, `DIR/deviations.{png,svg}` ([`FIGURES`]);
 //! - `DIR/report.md`, `DIR/study.json` (everything of the report in one JSON file);
 //! - with [`StudyOptions::compare_modes`]: `DIR/<other mode>/<controller>/…` for the
 //!   runs in the other integration mode.
@@ -17,12 +16,14 @@
 //! it: the expectations of Section V-A (`simulation`) or the observations of Section
 //! V-B (`experiment`).
 
+mod figures;
 mod format;
 mod output;
 mod paper_experiment;
 mod paper_sim;
 mod report;
 
+pub use figures::{Figure, FIGURES};
 pub use output::{write_run, write_study, OutputError};
 pub use paper_experiment::{col_max, col_rise, experiment_observations, rms, Observation};
 pub use report::report;
@@ -184,8 +185,8 @@ pub fn run_study(
         let mut sr = sc.clone();
         let h = sc.step();
         sr.substeps = ((1.0 / (rate * h)).round() as usize).max(1);
+        sr.log_every = sc.log_every_at(rate);
         sr.control_rate = rate;
-        sr.log_every = 1;
         for &k in &opts.kinds {
             jobs.push(Job {
                 scenario: sr.clone(),

@@ -5,7 +5,7 @@ use super::paper_experiment::{experiment_observations, Observation};
 use super::report::report;
 use super::Study;
 use crate::checks::DecouplingCheck;
-use crate::plot::{write_figures, PlotError};
+use crate::plot::PlotError;
 use crate::scenario::{controller_name, PaperChecks};
 use crate::sim::Run;
 use crate::summary::{IntegratorCheck, Summary};
@@ -86,7 +86,7 @@ pub fn write_study(dir: &Path, study: &Study) -> Result<(), OutputError> {
         }
     }
     let runs: Vec<&Run> = study.runs.iter().collect();
-    write_figures(dir, &runs, &study.scenario)?;
+    super::figures::write(dir, &runs, &study.scenario)?;
     let p = dir.join("report.md");
     io(&p, std::fs::write(&p, report(study)))?;
     let p = dir.join("study.json");

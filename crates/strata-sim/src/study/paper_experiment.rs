@@ -262,12 +262,13 @@ pub(super) fn section(s: &mut String, study: &Study) {
     let _ = writeln!(s, "## The paper's observations (Section V-B), checked\n");
     let _ = writeln!(
         s,
-        "Each row states an observation of the paper and the criterion it is checked by. \"Similar performance \
-         on levels 1–2\" is checked in two readings: the RMS task error of each tank controller within 10 % of the \
-         level's largest transient from the classical one (close to comparing the curves of the paper's Fig. 7), and, \
-         for information, the stricter RMS within ±20 % of the classical RMS, with what explains a difference. The \
-         paper's robot is Rollin' Justin; this is an approximate 17-DOF model of its class and our own step schedule, \
-         so only the qualitative statements can be compared.\n"
+        "Each row is an observation of the paper's Section V-B, the quantity that tests it here, and the result. \
+         \"Similar performance on levels 1–2\" holds when the RMS task error of each tank controller is within 10 % \
+         of the level's largest transient in the classical run from the classical RMS: the curves of the paper's \
+         Fig. 7 differ by about that much. The row marked \"stricter reading\" asks for the RMS within ±20 % of the \
+         classical RMS and names what makes the difference where it fails; it is information, not one of the \
+         paper's statements. The robot is a 17-DOF upper body of the class of the paper's Rollin' Justin with its \
+         own step schedule: the rows compare the paper's qualitative statements, not its numbers.\n"
     );
     let _ = writeln!(s, "| observation | holds | measured |\n|---|---|---|");
     for o in &obs {

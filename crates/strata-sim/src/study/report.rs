@@ -3,11 +3,11 @@
 //! the other-mode and sampled-rate comparisons, the decoupling checks and the scenario's
 //! parameters. The paper's checks are added for scenarios that declare `paper_checks`.
 
+use super::figures::FIGURES;
 use super::format::{e, intervals};
 use super::{paper_experiment, paper_sim, Study};
 use crate::log::NOISE_THRESHOLD;
-use crate::plot::STEP_WINDOW;
-use crate::scenario::{controller_name, Mode, PaperChecks};
+use crate::scenario::{controller_name, Mode, PaperChecks, Scenario};
 use std::fmt::Write as _;
 use strata_control::Stiffness;
 
@@ -26,7 +26,7 @@ pub fn report(study: &Study) -> String {
         Some(PaperChecks::Experiment) => paper_experiment::section(&mut s, study),
         None => {}
     }
-    figures(&mut s);
+    figures(&mut s, &study.scenario);
     other_mode(&mut s, study);
     sampled_rates(&mut s, study);
     decoupling(&mut s, study);
@@ -199,34 +199,26 @@ fn convergence_table(s: &mut String, study: &Study) {
     s.push('\n');
 }
 
-/// The figures, with captions.
-fn figures(s: &mut String) {
+/// The figures, with captions and, for a scenario built for one of the paper's results,
+/// the paper's figure that shows the same quantities.
+fn figures(s: &mut String, sc: &Scenario) {
     let _ = writeln!(s, "## Figures\n");
-    let _ = writeln!(
-        s,
-        "![Fig. 4: energies](fig4_energies.png)\n\n*Fig. 4 — kinetic, potential (Σ V_i), tank and total energy per controller; shaded: total energy rises.* \
-         ([SVG](fig4_energies.svg))\n"
-    );
-    let _ = writeln!(
-        s,
-        "![Fig. 5: errors](fig5_errors.png)\n\n*Fig. 5 — task errors per level, the controllers overlaid.* ([SVG](fig5_errors.svg))\n"
-    );
-    let _ = writeln!(
-        s,
-        "![Fig. 6: level energies](fig6_level_energies.png)\n\n*Fig. 6 — level energies S_i, one column per controller; shaded: S_i rises; green: local tank energies.* \
-         ([SVG](fig6_level_energies.svg))\n"
-    );
-    let _ = writeln!(
-        s,
-        "![Fig. 7: level potentials](fig7_level_potentials.png)\n\n*Fig. 7 — level potentials V_i (at x̂_i for tank levels) and total energy, the controllers overlaid; grey: the first {} s after each set-point change.* \
-         ([SVG](fig7_level_potentials.svg))\n",
-        STEP_WINDOW
-    );
-    let _ = writeln!(
-        s,
-        "![Fig. 8: deviations](fig8_deviations.png)\n\n*Fig. 8 — deviations ‖x̂_i − x_i‖ of the levels ≥ 2 and the lowest level's error in its original coordinates, the controllers overlaid; grey: step periods.* \
-         ([SVG](fig8_deviations.svg))\n"
-    );
+    for f in &FIGURES {
+        let paper = match (f.paper_figure(sc), f.paper.0) {
+            (Some(n), PaperChecks::Simulation) => format!(" The paper's Fig. {n} (simulation)."),
+            (Some(n), PaperChecks::Experiment) => format!(" The paper's Fig. {n} (experiment)."),
+            (None, _) => String::new(),
+        };
+        let title = f.title;
+        let file = f.file;
+        let _ = writeln!(
+            s,
+            "![{title}]({file}.png)\n\n*{}{} — {}*{paper} ([SVG]({file}.svg))\n",
+            title[..1].to_uppercase(),
+            &title[1..],
+            f.caption()
+        );
+    }
 }
 
 /// The runs in the other integration mode, if any.

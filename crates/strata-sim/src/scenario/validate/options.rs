@@ -28,8 +28,11 @@ pub(super) fn rates(cx: &Ctx, duration: f64, r: &RatesFile) -> Res<Rates> {
     if r.substeps == 0 {
         return cx.err("rates.substeps", "must be ≥ 1");
     }
-    if r.log_every == 0 {
-        return cx.err("rates.log_every", "must be ≥ 1");
+    if r.log_every == Some(0) {
+        return cx.err(
+            "rates.log_every",
+            "must be ≥ 1 (1 logs every control period)",
+        );
     }
     let steps = duration * r.control;
     if steps > 1e8 {
@@ -41,7 +44,9 @@ pub(super) fn rates(cx: &Ctx, duration: f64, r: &RatesFile) -> Res<Rates> {
     Ok(Rates {
         control: r.control,
         substeps: r.substeps,
-        log_every: r.log_every,
+        log_every: r
+            .log_every
+            .unwrap_or_else(|| crate::scenario::default_log_every(r.control)),
     })
 }
 
