@@ -64,9 +64,19 @@ fn a_short_run_writes_the_log_and_summary_contract() {
     );
     assert_eq!(header[5 + 9 * 5], "q_1");
     assert_eq!(header[5 + 9 * 5 + 3 * 6 - 1], "tau_6");
-    // One row per logged control period (0, 1 ms, …, 50 ms), all numbers finite.
+    // By default a row every 10 ms (0, 10, …, 50 ms), all numbers finite.
     let rows: Vec<&str> = log.lines().skip(1).collect();
-    assert_eq!(rows.len(), 51);
+    assert_eq!(rows.len(), 6);
+    for fig in [
+        "energies",
+        "errors",
+        "level_energies",
+        "level_potentials",
+        "deviations",
+    ] {
+        assert!(out_dir.join(format!("{fig}.png")).exists(), "{fig}.png");
+        assert!(out_dir.join(format!("{fig}.svg")).exists(), "{fig}.svg");
+    }
     for row in &rows {
         assert_eq!(row.split(',').count(), header.len());
         assert!(
@@ -101,7 +111,61 @@ fn a_short_run_writes_the_log_and_summary_contract() {
         }
     }
     assert!(summary["max_energy_increase"].as_f64().unwrap() <= 1e-6);
+    // `--full-log`: one row per control period (0, 1 ms, …, 50 ms).
+    let out = strata()
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--controller",
+            "local",
+            "--full-log",
+            "-q",
+        ])
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = std::fs::read_to_string(out_dir.join("local/log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 1 + 51);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn mimic_joints_in_strata_dynamics() {
+    let panda = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/third_party/panda/panda.urdf"
+    );
+    let out = strata()
+        .args(["dynamics", "--urdf", panda, "--list-joints"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let joints = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(joints.lines().count(), 8, "{joints}");
+    assert!(!joints.contains("panda_finger_joint2"), "{joints}");
+    let out = strata()
+        .args([
+            "dynamics",
+            "--urdf",
+            panda,
+            "--lock",
+            "panda_finger_joint2=0",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("(--lock panda_finger_joint1=VALUE)"), "{err}");
 }
 
 #[test]

@@ -88,9 +88,11 @@ fn log_columns_come_first_in_the_fixed_order() {
         }
     }
     assert_eq!(&r.log.columns()[..want.len()], want.as_slice());
-    assert_eq!(r.log.rows(), 10_001);
+    // The default log rate: 100 Hz (every 10th period of 1 kHz), the last period too.
+    assert_eq!(scenario().log_every, 10);
+    assert_eq!(r.log.rows(), 1_001);
     // total = kinetic + Σ potentials + Σ tanks (+ global), row by row.
-    let row = r.log.row(2500);
+    let row = r.log.row(250);
     let sum: f64 = row[1]
         + row[4]
         + (0..5)
