@@ -39,9 +39,11 @@ mod construct;
 pub mod data;
 pub mod description;
 pub mod error;
+mod mimic;
 pub mod model;
 pub mod spatial;
 pub mod urdf;
+mod xml_check;
 
 pub use algorithms::{
     compute_all_terms, coriolis_matrix, crba, forward_dynamics, frame_jacobian, frame_jacobian_dot,
@@ -51,7 +53,7 @@ pub use algorithms::{
 };
 pub use data::Data;
 pub use description::{
-    JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, RobotBuilder,
+    JointDescription, JointKind, JointLimits, LinkDescription, LinkInertial, Mimic, RobotBuilder,
     RobotDescription,
 };
 pub use error::{DynamicsError, Result};
