@@ -42,6 +42,9 @@ use strata_dynamics::{self as dynamics, Data, Model};
 use strata_linalg::strided::{self, MatMut, MatRef};
 use strata_linalg::Op;
 
+/// The port reserve (J) of a controller without tanks: its initial energy and cap.
+const NO_TANK_RESERVE: f64 = 1.0;
+
 /// A hierarchical impedance controller (classical, local tanks or global tank).
 #[derive(Debug)]
 pub struct Controller {
@@ -117,8 +120,9 @@ impl Controller {
         }
         let dims: Vec<usize> = levels.iter().map(|l| l.x_dot.len()).collect();
         // The port reserve holds at most what the largest tank may; a controller without
-        // tanks (one level, local law) keeps up to 1 J of what its damping dissipated.
-        let reserve_max = levels
+        // tanks (one level, local law) has nothing else to pay the first samples from, and
+        // starts with 1 J.
+        let reserve = levels
             .iter()
             .filter_map(|l| l.tank.as_ref().map(|t| t.params.max))
             .chain(
@@ -128,8 +132,13 @@ impl Controller {
                     .map(|t| t.max),
             )
             .reduce(f64::max)
-            .unwrap_or(1.0);
-        let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()), reserve_max);
+            .map_or((NO_TANK_RESERVE, NO_TANK_RESERVE), |max| (0.0, max));
+        let reserve = if config.kind == ControllerKind::Classical {
+            (0.0, 0.0)
+        } else {
+            reserve
+        };
+        let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()), reserve);
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
         Ok(Self {
             data: Data::new(&model),

@@ -17,7 +17,8 @@
 //!
 //! 1. from the port reserve `E_p`, which holds what earlier samples dissipated beyond what
 //!    they delivered (a negative `m_k`), up to `E_p,max` (the largest `E_max` of the
-//!    controller's tanks, 1 J without tanks);
+//!    controller's tanks; a controller without tanks — one level under the local law —
+//!    has nothing else to pay from and starts with a full reserve of 1 J);
 //! 2. from the tanks: the global tank, or the local tanks from the lowest priority up;
 //! 3. from the potentials: one scale `γ ∈ [0, 1]` multiplies every level's spring and
 //!    damper, `τ_μ` and the residual damping, and lowering it releases `Δγ Σ V_i`
@@ -62,16 +63,17 @@ pub(crate) struct PortBooks {
     pub(crate) deficit: f64,
     /// The port reserve `E_p` and its cap (J).
     pub(crate) reserve: f64,
+    reserve_initial: f64,
     reserve_max: f64,
 }
 
 impl PortBooks {
     /// Books for `n` joints, levels whose set-points have the given lengths and a reserve
-    /// of at most `reserve_max`.
+    /// of at most `reserve_max`, starting with `reserve_initial`.
     pub(crate) fn new(
         n: usize,
         target_lens: impl Iterator<Item = usize>,
-        reserve_max: f64,
+        (reserve_initial, reserve_max): (f64, f64),
     ) -> Self {
         Self {
             old_targets: target_lens.map(DVector::zeros).collect(),
@@ -83,17 +85,18 @@ impl PortBooks {
             valid: false,
             paid: 0.0,
             deficit: 0.0,
-            reserve: 0.0,
+            reserve: reserve_initial,
+            reserve_initial,
             reserve_max,
         }
     }
 
-    /// Empty books: no previous sample, nothing paid, the reserve empty.
+    /// Books as new: no previous sample, nothing paid, the reserve at its initial energy.
     pub(crate) fn reset(&mut self) {
-        let reserve_max = self.reserve_max;
+        let reserve = (self.reserve_initial, self.reserve_max);
         let n = self.q.len();
         let lens: Vec<usize> = self.old_targets.iter().map(|t| t.len()).collect();
-        *self = Self::new(n, lens.into_iter(), reserve_max);
+        *self = Self::new(n, lens.into_iter(), reserve);
     }
 
     /// The next sample starts a new accounting.

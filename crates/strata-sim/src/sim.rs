@@ -106,8 +106,8 @@ struct Loop<'a, 'p> {
     next_setpoint: usize,
     report_every: usize,
     progress: &'p mut dyn FnMut(f64),
-    /// Continuous mode: the start of every step inside which a clutch switched (redone
-    /// at the switch, [`Loop::locate_switch`]).
+    /// Continuous mode: the start of every step inside which a clutch switched and the
+    /// audited energy rose (redone with the switch located, [`Loop::locate_switch`]).
     events: Vec<f64>,
 }
 
@@ -115,6 +115,9 @@ struct Loop<'a, 'p> {
 const EVENT_BISECTIONS: u32 = 10;
 /// … and at most this many switches in one step.
 const EVENT_DEPTH: u32 = 4;
+/// A step with a switch inside is redone when the audited energy rose by more than this
+/// over it (J; the audit's noise threshold per period).
+const EVENT_RISE: f64 = 1e-9;
 
 /// Continuous mode's RK4 system: the state `(q, q̇, controller state, ext_work)`.
 struct ClosedLoop<'a> {
@@ -132,6 +135,26 @@ impl ClosedLoop<'_> {
     /// Reads `q`, `q̇` from the RK4 state.
     fn set_joints(&mut self, y: &[f64]) {
         read_joints(y, &mut self.q, &mut self.qd);
+    }
+
+    /// The audited energy `kinetic + S_c − ext_work` at the controller's last evaluation,
+    /// which was at the state `y`.
+    fn audited_energy(&self, y: &[f64]) -> f64 {
+        let terms = cio::rigid_body_terms(&self.ctrl);
+        self.plant.kinetic_at(terms.kinematics) + self.ctrl.report().storage()
+            - y[2 * self.n + self.ns]
+    }
+
+    /// The audited energy at the state `y`, from `probe`: a second controller of the same
+    /// law and set-points, so that evaluating there leaves the running controller's warm
+    /// starts as they were.
+    fn audited_energy_with(&mut self, probe: &mut Controller, y: &[f64], t: f64) -> SimResult<f64> {
+        let (is, iw) = (2 * self.n, 2 * self.n + self.ns);
+        self.set_joints(y);
+        probe.read_state(&y[is..iw]).map_err(control_at(t))?;
+        probe.evaluate(&self.q, &self.qd).map_err(control_at(t))?;
+        let terms = cio::rigid_body_terms(probe);
+        Ok(self.plant.kinetic_at(terms.kinematics) + probe.report().storage() - y[iw])
     }
 }
 
@@ -242,13 +265,22 @@ impl Loop<'_, '_> {
         };
         let mut rk = Rk4::new(len);
         let mut y_start = vec![0.0; len];
+        let mut probe = Controller::new(sc.model.clone(), sc.controller_config(sys.ctrl.kind()))
+            .map_err(control_at(0.0))?;
         for step in 0..steps {
             let t = step as f64 * h;
             sys.set_joints(&y);
+            let applied = self.next_setpoint;
             self.books.setpoint_work += self.setpoints(t, h, &mut sys.ctrl, &sys.q, &sys.qd)?;
+            for p in &sc.setpoints[applied..self.next_setpoint] {
+                probe
+                    .set_target(p.level, p.task, &p.target)
+                    .map_err(control_at(t))?;
+            }
             y_start.copy_from_slice(&y);
             sys.ctrl.latch_clutch();
             rk.first_stage(&mut sys, t, &y)?;
+            let audit_start = sys.audited_energy(&y);
             if step.is_multiple_of(substeps) {
                 let period = step / substeps;
                 self.books.ext_work = y[iw];
@@ -262,9 +294,11 @@ impl Loop<'_, '_> {
             sys.ctrl
                 .read_state(&y[is..is + ns])
                 .map_err(control_at(t1))?;
-            if sys.ctrl.clutch_switch_pending() {
-                // A clutch switched inside the step: redo it in short steps so that the
-                // latched β is wrong over at most one of them.
+            if sys.ctrl.clutch_switch_pending()
+                && sys.audited_energy_with(&mut probe, &y, t1)? - audit_start > EVENT_RISE
+            {
+                // A clutch switched inside the step, and the latched β made the audited
+                // energy rise: redo the step with the switch located.
                 sys.ctrl.release_clutch();
                 y.copy_from_slice(&y_start);
                 self.events.push(t);
