@@ -180,6 +180,22 @@ fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result
             errs.join(", "),
             m.wall_time_s
         );
+        // The largest rise that was not the integrator's noise, with its likely cause.
+        if let Some(c) = m
+            .rise_causes
+            .iter()
+            .max_by(|a, b| a.rise.total_cmp(&b.rise))
+        {
+            let what = c
+                .causes
+                .first()
+                .map_or("no event seen there", |s| s.as_str());
+            let _ = writeln!(
+                o,
+                "            largest rise {:.3e} J over [{:.4}, {:.4}] s: {what}",
+                c.rise, c.interval[0], c.interval[1]
+            );
+        }
     }
     let _ = writeln!(o, "  report: {}", out.join("report.md").display());
     if st.failures.is_empty() {

@@ -30,6 +30,7 @@
 #![warn(missing_docs)]
 
 pub mod campaign;
+pub mod causes;
 pub mod checks;
 pub mod controller_io;
 pub mod error;

@@ -109,6 +109,8 @@ pub struct Audit {
     pub generated_above_noise: f64,
     /// Merged intervals of rises above the noise threshold.
     pub intervals: Vec<[f64; 2]>,
+    /// The rise within each interval (J, the sum of its per-sample rises).
+    pub rises: Vec<f64>,
     /// Largest value.
     pub max_value: f64,
     /// Last value.
@@ -126,6 +128,7 @@ impl Audit {
             generated: 0.0,
             generated_above_noise: 0.0,
             intervals: Vec::new(),
+            rises: Vec::new(),
             max_value: f64::NEG_INFINITY,
             last: 0.0,
         }
@@ -140,9 +143,15 @@ impl Audit {
             }
             if d > self.noise {
                 self.generated_above_noise += d;
-                match self.intervals.last_mut() {
-                    Some(last) if last[1] >= tp => last[1] = t,
-                    _ => self.intervals.push([tp, t]),
+                match (self.intervals.last_mut(), self.rises.last_mut()) {
+                    (Some(last), Some(rise)) if last[1] >= tp => {
+                        last[1] = t;
+                        *rise += d;
+                    }
+                    _ => {
+                        self.intervals.push([tp, t]);
+                        self.rises.push(d);
+                    }
                 }
             }
         }

@@ -8,6 +8,7 @@
 //! beta_global, alpha_global, kinetic_residual`, `tau_ext_j`; then the task coordinates
 //! `x_i_k`, `xhat_i_k` and set-points `xd_i_k`.
 
+use crate::causes::Events;
 use crate::controller_io as cio;
 use crate::log::{Audit, Log, NOISE_THRESHOLD};
 use crate::metrics::Settling;
@@ -146,6 +147,7 @@ pub struct Recorder {
     tanks: Vec<f64>,
     last_kinetic: f64,
     settling: Vec<Settling>,
+    events: Events,
 }
 
 impl Recorder {
@@ -175,6 +177,7 @@ impl Recorder {
             tanks: vec![0.0; r],
             last_kinetic: 0.0,
             settling,
+            events: Events::default(),
         }
     }
 
@@ -233,6 +236,7 @@ impl Recorder {
         row[4] = global;
         let audit = total - books.ext_work - books.setpoint_work;
         self.total.push(t, audit);
+        self.events.observe(t, ctrl);
         if self.first_total.is_none() {
             self.first_total = Some(total);
         }
@@ -359,6 +363,9 @@ impl Recorder {
             energy_generated_above_noise: self.total.generated_above_noise,
             max_energy_increase: self.total.max_rise,
             active_intervals: self.total.intervals.clone(),
+            rise_causes: self
+                .events
+                .explain(sc, &self.total.intervals, &self.total.rises),
             noise_threshold: NOISE_THRESHOLD,
             initial_total: self.first_total.unwrap_or(0.0),
             final_total: self.row[2],

@@ -111,10 +111,10 @@ struct Loop<'a, 'p> {
     events: Vec<f64>,
 }
 
-/// A switch inside a step is located to `h / 2^EVENT_BISECTIONS` …
-const EVENT_BISECTIONS: u32 = 10;
-/// … and at most this many switches in one step.
-const EVENT_DEPTH: u32 = 4;
+/// A step with a clutch switch inside is redone in this many steps …
+const EVENT_SPLIT: usize = 16;
+/// … and the one of those with the switch again, down to this many levels (`h / 256`).
+const EVENT_DEPTH: u32 = 2;
 /// A step with a switch inside is redone when the audited energy rose by more than this
 /// over it (J; the audit's noise threshold per period).
 const EVENT_RISE: f64 = 1e-9;
@@ -318,11 +318,11 @@ impl Loop<'_, '_> {
         Ok(sys.ctrl)
     }
 
-    /// Integrates `[t, t + h]` from `y` across a clutch switch: bisects for the longest
-    /// step from `t` (to `h / 2^EVENT_BISECTIONS`) inside which no clutch switches,
-    /// takes it with the clutch latched as at `t`, then goes on from there with the
-    /// clutch latched anew (locating further switches the same way, at most
-    /// [`EVENT_DEPTH`] times in one step).
+    /// Integrates `[t, t + h]` from `y` across a clutch switch in [`EVENT_SPLIT`] steps,
+    /// each with the clutch latched at its own start, and splits again (down to `depth`
+    /// levels) a step inside which a clutch switched: the latched clutch is then wrong
+    /// over at most `h / EVENT_SPLIT^depth`, and the steps around the switch, where the
+    /// dynamics change fastest, are short.
     fn locate_switch(
         &mut self,
         sys: &mut ClosedLoop,
@@ -332,32 +332,17 @@ impl Loop<'_, '_> {
         y: &mut [f64],
         depth: u32,
     ) -> SimResult<()> {
+        let dt = h / EVENT_SPLIT as f64;
         let mut y_start = y.to_vec();
-        let (mut lo, mut hi) = (0.0, h);
-        for _ in 0..EVENT_BISECTIONS {
-            let mid = 0.5 * (lo + hi);
-            y.copy_from_slice(&y_start);
-            if self.latched_step(sys, rk, t, mid, y)? {
-                hi = mid;
+        for j in 0..EVENT_SPLIT {
+            let tj = t + j as f64 * dt;
+            y_start.copy_from_slice(y);
+            if self.latched_step(sys, rk, tj, dt, y)? && depth > 1 {
+                y.copy_from_slice(&y_start);
+                self.locate_switch(sys, rk, tj, dt, y, depth - 1)?;
             } else {
-                lo = mid;
+                self.finish_latched(sys, y, tj + dt)?;
             }
-        }
-        // The step to `t + lo` has no switch inside; the switch is in `(lo, hi]`.
-        y.copy_from_slice(&y_start);
-        let mut done = 0.0;
-        if lo > 0.0 {
-            self.latched_step(sys, rk, t, lo, y)?;
-            self.finish_latched(sys, y, t + lo)?;
-            done = lo;
-        }
-        y_start.copy_from_slice(y);
-        let rest = h - done;
-        if self.latched_step(sys, rk, t + done, rest, y)? && depth > 1 && rest > hi - lo {
-            y.copy_from_slice(&y_start);
-            self.locate_switch(sys, rk, t + done, rest, y, depth - 1)?;
-        } else {
-            self.finish_latched(sys, y, t + h)?;
         }
         sys.ctrl.set_period(h).map_err(control_at(t + h))
     }

@@ -1,6 +1,7 @@
 //! `summary.json` of a run: the energy audit, per-level results and the integrator's own
 //! energy error.
 
+use crate::causes::RiseCause;
 use serde::Serialize;
 
 /// Per-level results of a run.
@@ -92,6 +93,9 @@ pub struct Summary {
     /// Merged intervals `[t0, t1]` where it rises by more than `noise_threshold` per
     /// control period.
     pub active_intervals: Vec<[f64; 2]>,
+    /// The intervals whose rise is at least 1e-6 J, each with the events around it (rank
+    /// changes, clutch switches, load steps, set-point changes): the likely causes.
+    pub rise_causes: Vec<RiseCause>,
     /// The noise threshold (J per control period).
     pub noise_threshold: f64,
     /// Total storage `S` at the start and the end (J).

@@ -33,18 +33,36 @@ fn assert_diverged(msg: &str) {
     assert!(msg.contains("Likely causes"), "{msg}");
 }
 
-/// A level-1 set-point far out of reach: the kinetic energy runs away within 0.2 s.
+/// A level-1 set-point far out of reach: under the classical law the kinetic energy runs
+/// away within 0.2 s.
 #[test]
 fn an_unreachable_target_is_reported_as_divergence() {
     let sc = paper_sim_with(&[
         ("duration", "duration = 0.5"),
         ("target = [1.60, 1.80]", "target = [10.0, 10.0]"),
     ]);
-    for kind in [ControllerKind::Classical, ControllerKind::LocalTanks] {
-        let err = simulate(&sc, kind, Mode::Continuous, &mut |_| {}).unwrap_err();
-        let msg = err.to_string();
-        assert_diverged(&msg);
-        assert!(!msg.starts_with("t = "), "{msg}");
+    let err = simulate(
+        &sc,
+        ControllerKind::Classical,
+        Mode::Continuous,
+        &mut |_| {},
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert_diverged(&msg);
+    assert!(!msg.starts_with("t = "), "{msg}");
+    // The tank laws do not run away: their clutches open. With the switches located the
+    // local tanks generate nothing here.
+    for kind in [ControllerKind::LocalTanks, ControllerKind::GlobalTank] {
+        let run = simulate(&sc, kind, Mode::Continuous, &mut |_| {}).unwrap();
+        assert!(run.summary.located_switches > 0, "{kind:?}");
+        if kind == ControllerKind::LocalTanks {
+            assert!(
+                run.summary.max_energy_increase <= 1e-6,
+                "{}",
+                run.summary.max_energy_increase
+            );
+        }
     }
 }
 
@@ -69,7 +87,7 @@ fn a_failed_study_names_the_run() {
         ("target = [1.60, 1.80]", "target = [10.0, 10.0]"),
     ]);
     let opts = StudyOptions {
-        kinds: vec![ControllerKind::GlobalTank],
+        kinds: vec![ControllerKind::Classical],
         mode: Mode::Continuous,
         compare_modes: false,
         decoupling: false,
@@ -80,7 +98,7 @@ fn a_failed_study_names_the_run() {
         .unwrap_err()
         .to_string();
     assert!(
-        msg.starts_with("controller global, continuous mode at 1000 Hz: diverged at t = "),
+        msg.starts_with("controller classical, continuous mode at 1000 Hz: diverged at t = "),
         "{msg}"
     );
 }

@@ -16,6 +16,7 @@ pub fn report(study: &Study) -> String {
     let mut s = String::new();
     header(&mut s, study);
     summary_table(&mut s, study);
+    rise_causes(&mut s, study);
     levels_table(&mut s, study);
     convergence_table(&mut s, study);
     match study.scenario.paper_checks {
@@ -121,6 +122,43 @@ fn summary_table(s: &mut String, study: &Study) {
         }
         let _ = write!(line, " {:.3} |", m.wall_time_s);
         let _ = writeln!(s, "{line}");
+    }
+    s.push('\n');
+}
+
+/// The rises of the audited energy of at least 1e-6 J, with the events around each.
+fn rise_causes(s: &mut String, study: &Study) {
+    let runs: Vec<_> = study
+        .runs
+        .iter()
+        .filter(|r| !r.summary.rise_causes.is_empty())
+        .collect();
+    if runs.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "Rises of the audited energy of {} J or more, with what happened within a control \
+         period of them (`rise_causes` in `summary.json`):\n",
+        e(crate::causes::EXPLAINED_RISE)
+    );
+    for run in runs {
+        for c in &run.summary.rise_causes {
+            let what = if c.causes.is_empty() {
+                "no switch, rank change or load step seen there".to_string()
+            } else {
+                c.causes.join("; ")
+            };
+            let _ = writeln!(
+                s,
+                "- {} ({}): {} J over [{:.4}, {:.4}] s: {what}",
+                run.summary.controller,
+                run.summary.mode,
+                e(c.rise),
+                c.interval[0],
+                c.interval[1]
+            );
+        }
     }
     s.push('\n');
 }
