@@ -107,6 +107,35 @@ fn series(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
     v
 }
 
+/// [`series`] cut at its jumps (a change of more than 2 % of the panel's `span` between
+/// two points), each jump its own two-point piece: plotters' bitmap rasteriser joins thick
+/// segments with unbounded miters, and a jump followed by a small step back at the same
+/// pixel column would draw a spike far outside the panel. Pieces without joins at the
+/// jumps cannot.
+fn pieces(t: &[f64], y: &[f64], span: f64) -> Vec<Vec<(f64, f64)>> {
+    let pts = series(t, y);
+    let jump = 0.02 * span.abs().max(f64::MIN_POSITIVE);
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for p in pts {
+        if let Some(&last) = cur.last() {
+            if (p.1 - last.1).abs() > jump {
+                if cur.len() > 1 {
+                    out.push(std::mem::take(&mut cur));
+                } else {
+                    cur.clear();
+                }
+                out.push(vec![last, p]);
+            }
+        }
+        cur.push(p);
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
 fn range(ys: &[&[f64]]) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -466,13 +495,16 @@ fn fig4<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
             ("tanks", &tank, TANK),
             ("total", &total, TOTAL),
         ] {
-            chart
-                .draw_series(LineSeries::new(series(&t, y), c.stroke_width(2)))
-                .map_err(err)?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
+            for (k, piece) in pieces(&t, y, yr.1 - yr.0).into_iter().enumerate() {
+                let drawn = chart
+                    .draw_series(LineSeries::new(piece, c.stroke_width(2)))
+                    .map_err(err)?;
+                if k == 0 {
+                    drawn.label(name).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+                }
+            }
         }
         chart
             .configure_series_labels()
@@ -622,18 +654,23 @@ fn fig5<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
         for (run, (t, ys)) in runs.iter().zip(&data) {
             let c = controller_color(run.kind);
             for (k, y) in ys.iter().enumerate() {
-                if k == 0 {
-                    chart
-                        .draw_series(LineSeries::new(series(t, y), c.stroke_width(2)))
-                        .map_err(err)?
-                        .label(controller_name(run.kind))
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                        });
-                } else {
-                    chart
-                        .draw_series(DashedLineSeries::new(series(t, y), 6, 4, c.stroke_width(2)))
-                        .map_err(err)?;
+                for (j, piece) in pieces(t, y, hi - lo).into_iter().enumerate() {
+                    if k == 0 {
+                        let drawn = chart
+                            .draw_series(LineSeries::new(piece, c.stroke_width(2)))
+                            .map_err(err)?;
+                        if j == 0 {
+                            drawn
+                                .label(controller_name(run.kind))
+                                .legend(move |(x, y)| {
+                                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                                });
+                        }
+                    } else {
+                        chart
+                            .draw_series(DashedLineSeries::new(piece, 6, 4, c.stroke_width(2)))
+                            .map_err(err)?;
+                    }
                 }
             }
         }
@@ -706,13 +743,17 @@ fn fig6<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
                 .map_err(err)?;
             let shown = visible(&lsum.active_intervals, t, s, VISIBLE_RISE * (yr.1 - yr.0));
             shade(&mut chart, &shown, yr)?;
-            chart
-                .draw_series(LineSeries::new(series(t, s), TOTAL.stroke_width(2)))
-                .map_err(err)?;
-            if run.kind == ControllerKind::LocalTanks && i > 0 {
+            for piece in pieces(t, s, yr.1 - yr.0) {
                 chart
-                    .draw_series(LineSeries::new(series(t, e), TANK.stroke_width(2)))
+                    .draw_series(LineSeries::new(piece, TOTAL.stroke_width(2)))
                     .map_err(err)?;
+            }
+            if run.kind == ControllerKind::LocalTanks && i > 0 {
+                for piece in pieces(t, e, yr.1 - yr.0) {
+                    chart
+                        .draw_series(LineSeries::new(piece, TANK.stroke_width(2)))
+                        .map_err(err)?;
+                }
             }
             chart
                 .draw_series(std::iter::once(Text::new(
@@ -724,4 +765,31 @@ fn fig6<DB: DrawingBackend<ErrorType = BE>, BE: BackendError>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pieces;
+
+    /// A step is cut out as its own two-point piece, and no other piece has a join at a
+    /// change of more than 2 % of the span (where the rasteriser's miters would spike).
+    #[test]
+    fn a_jump_is_drawn_without_joins() {
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        let y = [0.0, 0.0, 0.0, 1.0, 0.999, 0.998, 0.998, 0.0, 0.0, 0.0];
+        let p = pieces(&t, &y, 1.0);
+        assert_eq!(
+            p,
+            vec![
+                vec![(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)],
+                vec![(2.0, 0.0), (3.0, 1.0)],
+                vec![(3.0, 1.0), (4.0, 0.999), (5.0, 0.998), (6.0, 0.998)],
+                vec![(6.0, 0.998), (7.0, 0.0)],
+                vec![(7.0, 0.0), (8.0, 0.0), (9.0, 0.0)],
+            ]
+        );
+        for piece in p.iter().filter(|q| q.len() > 2) {
+            assert!(piece.windows(2).all(|w| (w[1].1 - w[0].1).abs() <= 0.02));
+        }
+    }
 }
