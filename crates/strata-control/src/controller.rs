@@ -119,10 +119,10 @@ impl Controller {
             tasks.push(take_tasks(spec));
         }
         let dims: Vec<usize> = levels.iter().map(|l| l.x_dot.len()).collect();
-        // The port reserve holds at most what the largest tank may; a controller without
+        // The port reserve holds at most what the largest tank may; a tank law without
         // tanks (one level, local law) has nothing else to pay the first samples from, and
-        // starts with 1 J.
-        let reserve = levels
+        // starts with 1 J. The classical law has no port guard.
+        let largest_tank = levels
             .iter()
             .filter_map(|l| l.tank.as_ref().map(|t| t.params.max))
             .chain(
@@ -131,12 +131,11 @@ impl Controller {
                     .filter(|_| config.kind == ControllerKind::GlobalTank)
                     .map(|t| t.max),
             )
-            .reduce(f64::max)
-            .map_or((NO_TANK_RESERVE, NO_TANK_RESERVE), |max| (0.0, max));
-        let reserve = if config.kind == ControllerKind::Classical {
-            (0.0, 0.0)
-        } else {
-            reserve
+            .reduce(f64::max);
+        let reserve = match (config.kind, largest_tank) {
+            (ControllerKind::Classical, _) => (0.0, 0.0),
+            (_, Some(max)) => (0.0, max),
+            (_, None) => (NO_TANK_RESERVE, NO_TANK_RESERVE),
         };
         let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()), reserve);
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
@@ -239,8 +238,8 @@ impl Controller {
     }
 
     /// Forgets `x̂`, refills the tanks to their initial energy and clears the port's
-    /// books (reserve empty, every scale `γ_i = 1`); the next evaluation initialises
-    /// `x̂_i = x_i`. Allocates.
+    /// books (the reserve at its initial energy, `γ = 1`); the next evaluation
+    /// initialises `x̂_i = x_i`. Allocates.
     pub fn reset(&mut self) {
         self.initialised = false;
         self.port.reset();
@@ -286,7 +285,7 @@ impl Controller {
     /// `(q, q̇)` and, for the tank laws, settles the port of the last sample — the energy
     /// the held torque delivered, `τ_kᵀ (q_{k+1} − q_k)` less the change of the model's
     /// gravity potential, against the change of the controller's storage; an excess is
-    /// paid from the tanks (module [`crate::port`]). [`Controller::report`] then shows this
+    /// paid from the port reserve, the tanks and the potentials (module [`crate::port`]). [`Controller::report`] then shows this
     /// sample's state.
     pub fn sample(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
         self.evaluate(q, qd)?;

@@ -57,7 +57,7 @@ pub(crate) struct PortBooks {
     /// The set-points of the last sample, per level, while a change is pending.
     old_targets: Vec<DVector<f64>>,
     retargeted: bool,
-    /// Energy paid from the tanks so far (J).
+    /// Energy paid so far, from the reserve, the tanks and the potentials (J).
     pub(crate) paid: f64,
     /// Excess nothing could pay so far (J).
     pub(crate) deficit: f64,
@@ -118,8 +118,8 @@ impl PortBooks {
 
 impl Controller {
     /// After [`Controller::evaluate`] at sample `k + 1`: pays the excess of the last
-    /// sample from the tanks (and evaluates the law again if it did), then opens the books
-    /// for the next sample. Only the tank laws have a port guard.
+    /// sample, or credits its surplus (and evaluates the law again if that changed the
+    /// tanks or `γ`), then opens the books for the next sample. Only the tank laws have a port guard.
     pub(crate) fn settle_port(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<()> {
         if self.kind == ControllerKind::Classical {
             return Ok(());
@@ -229,7 +229,8 @@ impl Controller {
         changed
     }
 
-    /// Sets `γ` on the controller and every level.
+    /// Sets `γ` on the controller and its copy on every level (read by the potentials and
+    /// the damping, which see only their level).
     pub(crate) fn set_port_scale(&mut self, scale: f64) {
         self.port_scale = scale.clamp(0.0, 1.0);
         for lvl in &mut self.levels {

@@ -50,7 +50,7 @@ struct Outcome {
     worst: f64,
     /// The controller's port deficit at the end (J).
     deficit: f64,
-    /// The smallest scale `γ_i` of any level at any sample.
+    /// The smallest port scale `γ` at any sample.
     min_scale: f64,
     /// The largest kinetic energy of the plant (J).
     max_kinetic: f64,
@@ -94,11 +94,7 @@ fn run_sampled(
         let tau = ctrl.sample(&q, &qd).unwrap().clone();
         let r = ctrl.report();
         initial_storage.get_or_insert(r.storage());
-        min_scale = r
-            .levels()
-            .iter()
-            .map(|l| l.port_scale())
-            .fold(min_scale, f64::min);
+        min_scale = min_scale.min(r.port_scale());
         max_kinetic = max_kinetic
             .max(0.5 * qd.dot(&(ctrl.diagnostics().dynamics().mass_matrix.clone() * &qd)));
         let (s, deficit, u) = (r.storage(), r.port_deficit(), ug(&mut cdata, &q));

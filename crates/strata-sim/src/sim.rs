@@ -22,7 +22,7 @@
 use crate::controller_io as cio;
 use crate::error::{control_at, SimError, SimResult};
 use crate::integrator::{finite, Rk4, System};
-use crate::log::Log;
+use crate::log::{Log, NOISE_THRESHOLD};
 use crate::plant::Plant;
 use crate::recorder::{Books, PlantSample, Recorder, RunInfo};
 use crate::scenario::{Mode, Scenario};
@@ -65,7 +65,7 @@ pub fn simulate(
         next_setpoint: 0,
         report_every: (periods / 100).max(1),
         progress,
-        events: Vec::new(),
+        located_switches: 0,
     };
     let ctrl = match mode {
         Mode::Continuous => lp.continuous(ctrl, q, qd),
@@ -78,7 +78,7 @@ pub fn simulate(
         steps: periods * sc.substeps,
         wall_time_s: start.elapsed().as_secs_f64(),
         books: lp.books,
-        located_switches: lp.events.len(),
+        located_switches: lp.located_switches,
     };
     let (log, summary) = lp.rec.finish(sc, &ctrl, info);
     Ok(Run {
@@ -106,18 +106,15 @@ struct Loop<'a, 'p> {
     next_setpoint: usize,
     report_every: usize,
     progress: &'p mut dyn FnMut(f64),
-    /// Continuous mode: the start of every step inside which a clutch switched and the
-    /// audited energy rose (redone with the switch located, [`Loop::locate_switch`]).
-    events: Vec<f64>,
+    /// Continuous mode: steps inside which a clutch switched and the audited energy rose
+    /// by more than the audit's noise threshold (redone, [`Loop::locate_switch`]).
+    located_switches: usize,
 }
 
 /// A step with a clutch switch inside is redone in this many steps …
 const EVENT_SPLIT: usize = 16;
 /// … and the one of those with the switch again, down to this many levels (`h / 256`).
 const EVENT_DEPTH: u32 = 2;
-/// A step with a switch inside is redone when the audited energy rose by more than this
-/// over it (J; the audit's noise threshold per period).
-const EVENT_RISE: f64 = 1e-9;
 
 /// Continuous mode's RK4 system: the state `(q, q̇, controller state, ext_work)`.
 struct ClosedLoop<'a> {
@@ -135,14 +132,6 @@ impl ClosedLoop<'_> {
     /// Reads `q`, `q̇` from the RK4 state.
     fn set_joints(&mut self, y: &[f64]) {
         read_joints(y, &mut self.q, &mut self.qd);
-    }
-
-    /// The audited energy `kinetic + S_c − ext_work` at the controller's last evaluation,
-    /// which was at the state `y`.
-    fn audited_energy(&self, y: &[f64]) -> f64 {
-        let terms = cio::rigid_body_terms(&self.ctrl);
-        self.plant.kinetic_at(terms.kinematics) + self.ctrl.report().storage()
-            - y[2 * self.n + self.ns]
     }
 
     /// The audited energy at the state `y`, from `probe`: a second controller of the same
@@ -265,22 +254,30 @@ impl Loop<'_, '_> {
         };
         let mut rk = Rk4::new(len);
         let mut y_start = vec![0.0; len];
-        let mut probe = Controller::new(sc.model.clone(), sc.controller_config(sys.ctrl.kind()))
-            .map_err(control_at(0.0))?;
+        // A second controller of the same law measures the energy of a step inside which a
+        // clutch switched (the classical law has no clutch).
+        let mut probe = match sys.ctrl.kind() {
+            ControllerKind::Classical => None,
+            kind => Some(
+                Controller::new(sc.model.clone(), sc.controller_config(kind))
+                    .map_err(control_at(0.0))?,
+            ),
+        };
         for step in 0..steps {
             let t = step as f64 * h;
             sys.set_joints(&y);
             let applied = self.next_setpoint;
             self.books.setpoint_work += self.setpoints(t, h, &mut sys.ctrl, &sys.q, &sys.qd)?;
-            for p in &sc.setpoints[applied..self.next_setpoint] {
-                probe
-                    .set_target(p.level, p.task, &p.target)
-                    .map_err(control_at(t))?;
+            if let Some(probe) = probe.as_mut() {
+                for p in &sc.setpoints[applied..self.next_setpoint] {
+                    probe
+                        .set_target(p.level, p.task, &p.target)
+                        .map_err(control_at(t))?;
+                }
             }
             y_start.copy_from_slice(&y);
             sys.ctrl.latch_clutch();
             rk.first_stage(&mut sys, t, &y)?;
-            let audit_start = sys.audited_energy(&y);
             if step.is_multiple_of(substeps) {
                 let period = step / substeps;
                 self.books.ext_work = y[iw];
@@ -294,14 +291,20 @@ impl Loop<'_, '_> {
             sys.ctrl
                 .read_state(&y[is..is + ns])
                 .map_err(control_at(t1))?;
-            if sys.ctrl.clutch_switch_pending()
-                && sys.audited_energy_with(&mut probe, &y, t1)? - audit_start > EVENT_RISE
-            {
+            let rose = match probe.as_mut() {
+                Some(probe) if sys.ctrl.clutch_switch_pending() => {
+                    sys.audited_energy_with(probe, &y, t1)?
+                        - sys.audited_energy_with(probe, &y_start, t)?
+                        > NOISE_THRESHOLD
+                }
+                _ => false,
+            };
+            if rose {
                 // A clutch switched inside the step, and the latched β made the audited
                 // energy rise: redo the step with the switch located.
                 sys.ctrl.release_clutch();
                 y.copy_from_slice(&y_start);
-                self.events.push(t);
+                self.located_switches += 1;
                 self.locate_switch(&mut sys, &mut rk, t, h, &mut y, EVENT_DEPTH)?;
             } else {
                 sys.ctrl.release_clutch();

@@ -18,7 +18,7 @@ pub(crate) enum Which {
 }
 
 impl LevelState {
-    /// `tmp_m = γ_i D_i y` for `y` = `κ_i` or `x̂̇_i` (`γ_i` the port guard's scale).
+    /// `tmp_m = γ D_i y` for `y` = `κ_i` or `x̂̇_i` (`γ` the port guard's scale).
     pub(crate) fn apply_damping(&mut self, which: Which) -> Result<()> {
         let y = match which {
             Which::Kappa => &self.kappa,

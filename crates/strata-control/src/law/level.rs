@@ -62,11 +62,11 @@ pub struct LevelState {
     pub(crate) tmp_m: DVector<f64>,
     pub(crate) tmp_m2: DVector<f64>,
     pub(crate) tau_p: DVector<f64>,
-    /// `V_i` (scaled by `port_scale`) and the unscaled `V_i` of the last evaluation.
+    /// `γ V_i` and `V_i` of the last evaluation (`γ` the port scale).
     pub(crate) potential: f64,
     pub(crate) potential_unscaled: f64,
-    /// The port guard's scale `γ_i ∈ [0, 1]` of the level's spring and damper (1 unless
-    /// the sampled port guard had to pay an excess from the level's potential).
+    /// The controller's port scale `γ` (one for all levels, [`crate::port`]), copied here
+    /// for the potential and the damping.
     pub(crate) port_scale: f64,
     pub(crate) error: f64,
     pub(crate) deviation: f64,
@@ -249,15 +249,10 @@ impl LevelState {
     pub fn tau_p(&self) -> &DVector<f64> {
         &self.tau_p
     }
-    /// Potential `γ_i V_i` at the coordinates the force uses (`x̂_i` with tanks, `x_i`
+    /// Potential `γ V_i` at the coordinates the force uses (`x̂_i` with tanks, `x_i`
     /// otherwise), as the controller stores it.
     pub fn potential(&self) -> f64 {
         self.potential
-    }
-    /// The port guard's scale `γ_i` of the level's spring and damper (1 unless the sampled
-    /// port guard paid an excess from this level's potential; module [`crate::port`]).
-    pub fn port_scale(&self) -> f64 {
-        self.port_scale
     }
     /// `‖x_i ⊖ x_i^d‖` (for unilateral blocks: the violation of the bound).
     pub fn error(&self) -> f64 {

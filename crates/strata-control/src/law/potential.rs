@@ -37,8 +37,8 @@ pub(crate) fn update_error(lvl: &mut LevelState) {
     lvl.error = err2.sqrt();
 }
 
-/// `γ_i V_i` and `γ_i ∇V_i` at the coordinates the force uses: `x̂_i` on levels with tank
-/// dynamics, `x_i` otherwise (`γ_i` the port guard's scale, [`crate::port`]).
+/// `γ V_i` and `γ ∇V_i` at the coordinates the force uses: `x̂_i` on levels with tank
+/// dynamics, `x_i` otherwise (`γ` the port guard's scale, [`crate::port`]).
 pub(crate) fn update_potential(lvl: &mut LevelState) -> Result<()> {
     let coords = if lvl.tanked { &lvl.x_hat } else { &lvl.x };
     lvl.diff.as_mut_slice().fill(0.0);
