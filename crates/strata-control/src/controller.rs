@@ -42,7 +42,8 @@ use strata_dynamics::{self as dynamics, Data, Model};
 use strata_linalg::strided::{self, MatMut, MatRef};
 use strata_linalg::Op;
 
-/// The port reserve (J) of a controller without tanks: its initial energy and cap.
+/// The port reserve (J) of a controller without tanks: its initial energy and cap (with
+/// tanks, the largest `E_max`).
 const NO_TANK_RESERVE: f64 = 1.0;
 
 /// A hierarchical impedance controller (classical, local tanks or global tank).
@@ -64,7 +65,7 @@ pub struct Controller {
     tasks: Vec<Vec<Box<dyn Task>>>,
     pub(crate) levels: Vec<LevelState>,
     pub(crate) hierarchy: Hierarchy,
-    minv: DMatrix<f64>,
+    pub(crate) minv: DMatrix<f64>,
     /// Lower Cholesky factor of `M` (strict upper triangle unspecified).
     pub(crate) chol: DMatrix<f64>,
     pub(crate) tau: DVector<f64>,
@@ -134,10 +135,15 @@ impl Controller {
             .reduce(f64::max);
         let reserve = match (config.kind, largest_tank) {
             (ControllerKind::Classical, _) => (0.0, 0.0),
-            (_, Some(max)) => (0.0, max),
+            (_, Some(max)) => (max, max),
             (_, None) => (NO_TANK_RESERVE, NO_TANK_RESERVE),
         };
-        let port = PortBooks::new(n, levels.iter().map(|l| l.target.len()), reserve);
+        let port = PortBooks::new(
+            n,
+            levels.iter().map(|l| l.target.len()),
+            reserve,
+            Data::new(&model),
+        );
         let max_m = dims.iter().copied().max().unwrap_or(1).max(n);
         Ok(Self {
             data: Data::new(&model),
@@ -288,9 +294,13 @@ impl Controller {
     /// paid from the port reserve, the tanks and the potentials (module [`crate::port`]). [`Controller::report`] then shows this
     /// sample's state.
     pub fn sample(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
-        self.evaluate(q, qd)?;
-        self.settle_port(q, qd)?;
-        Ok(&self.tau)
+        self.check_state(q, qd)?;
+        let held = self.hold_gravity(q, qd).and_then(|_| {
+            self.evaluate(q, qd)?;
+            self.settle_port(q, qd)
+        });
+        self.port.hold_midpoint = false;
+        held.map(|_| &self.tau)
     }
 
     /// The second half of [`Controller::step`]: advances `x̂` and the tanks by one period
@@ -320,6 +330,18 @@ impl Controller {
     /// Evaluates the control law at `(q, q̇)` and the current controller state: torque,
     /// energies, and the state derivative. Does not advance the state.
     pub fn evaluate(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
+        self.check_state(q, qd)?;
+        self.evaluate_dynamics(q, qd)?;
+        self.evaluate_decoupling(qd)?;
+        self.evaluate_law(qd)?;
+        if !self.tau.as_slice().iter().all(|x| x.is_finite()) {
+            return Err(ControlError::NonFiniteTorque);
+        }
+        Ok(&self.tau)
+    }
+
+    /// `q` and `q̇` have one finite entry per joint.
+    fn check_state(&self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<()> {
         let n = self.model.nv();
         for (what, v) in [("q", q), ("qd", qd)] {
             if v.len() != n {
@@ -333,13 +355,7 @@ impl Controller {
                 return Err(ControlError::NonFinite { what });
             }
         }
-        self.evaluate_dynamics(q, qd)?;
-        self.evaluate_decoupling(qd)?;
-        self.evaluate_law(qd)?;
-        if !self.tau.as_slice().iter().all(|x| x.is_finite()) {
-            return Err(ControlError::NonFiniteTorque);
-        }
-        Ok(&self.tau)
+        Ok(())
     }
 
     /// Kinematics, `M`, `C`, `Ṁ` and `g` in one pass (composite inertias computed once),
@@ -443,9 +459,12 @@ impl Controller {
         if let Some(g) = self.global.as_mut() {
             global::set_clutch(g, &mut self.levels, self.clutch, h, (base_sum, c_sum));
         }
-        self.tau
-            .as_mut_slice()
-            .copy_from_slice(self.data.gravity_torque.as_slice());
+        let gravity = if self.port.hold_midpoint {
+            &self.port.midpoint_gravity
+        } else {
+            &self.data.gravity_torque
+        };
+        self.tau.copy_from(gravity);
         self.add_coupling_torque();
         let mut flow_sum = 0.0;
         for (li, lvl) in self.levels.iter_mut().enumerate() {

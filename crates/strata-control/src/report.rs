@@ -90,6 +90,12 @@ impl<'a> EnergyReport<'a> {
         self.ctrl.port.paid
     }
 
+    /// Samples whose torque the look-ahead softened before it was held: its predicted
+    /// work exceeded half the storage (module [`crate::port`]).
+    pub fn port_limited_samples(&self) -> u64 {
+        self.ctrl.port.limited
+    }
+
     /// Energy generated at the port that nothing could pay so far (J; 0 when
     /// discrete-time passivity held at every sample).
     pub fn port_deficit(&self) -> f64 {

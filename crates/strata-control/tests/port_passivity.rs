@@ -127,7 +127,7 @@ fn run_sampled(
 #[test]
 fn the_port_inequality_holds_at_every_sample() {
     for kind in [ControllerKind::LocalTanks, ControllerKind::GlobalTank] {
-        for rate in [1000.0, 200.0, 50.0] {
+        for rate in [1000.0, 200.0, 50.0, 20.0, 10.0] {
             let ctrl = common::planar_controller(kind);
             let q0 = DVector::from_column_slice(&dynamics::builtin::PAPER_PLANAR6_Q0);
             let plant = ctrl.model().clone();
@@ -135,16 +135,20 @@ fn the_port_inequality_holds_at_every_sample() {
             eprintln!("planar {kind:?} {rate} Hz: {out:?}");
             out.assert_passive(&format!("planar {kind:?} at {rate} Hz"));
             // The plant (the model itself, in the horizontal plane, from rest) can only
-            // have the energy the controller gave it.
+            // have the energy the controller gave it. At 20 Hz and 10 Hz the gains are
+            // beyond what the rate can hold, and the guard softens.
             assert!(out.max_kinetic <= out.initial_storage, "{out:?}");
+            if rate <= 20.0 {
+                assert!(out.min_scale < 1.0, "planar {kind:?} at {rate} Hz: {out:?}");
+            }
 
-            // The iCub arms, with a plant under stronger gravity than the model. At 200 Hz
-            // the held torque drives this hierarchy unstable, and the guard softens it
-            // (γ < 1) rather than let it generate energy. (At 50 Hz its gains are far
-            // beyond what the rate can hold: the controller spends all its storage and the
-            // held gravity compensation then leaks, which the report books as the port
-            // deficit.)
-            if rate < 100.0 {
+            // The iCub arms, with a plant under stronger gravity than the model. From
+            // 200 Hz down the held torque drives this hierarchy unstable, and the guard
+            // softens it (γ < 1) rather than let it generate energy: after the fact, and
+            // in advance when the torque's predicted work would take too much of the
+            // storage. (10 Hz, a tenth of a second per sample for a humanoid's arms, is
+            // left out.)
+            if rate < 20.0 {
                 continue;
             }
             let (ctrl, q0) = common::icub_controller(kind);
@@ -156,7 +160,7 @@ fn the_port_inequality_holds_at_every_sample() {
             let out = run_sampled(ctrl, &plant, q0, rate, rate as usize);
             eprintln!("icub {kind:?} {rate} Hz (model error): {out:?}");
             out.assert_passive(&format!("icub {kind:?} at {rate} Hz"));
-            if rate == 200.0 {
+            if rate <= 200.0 {
                 assert!(out.min_scale < 1.0, "icub {kind:?} at {rate} Hz: {out:?}");
             }
         }

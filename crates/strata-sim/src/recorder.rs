@@ -381,6 +381,7 @@ impl Recorder {
             port_reserve: cio::port(ctrl).0,
             located_switches: run.located_switches,
             min_port_scale: self.min_port_scale,
+            port_limited_samples: ctrl.report().port_limited_samples(),
             integrator_energy_error: None,
             levels,
         };

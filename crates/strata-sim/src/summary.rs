@@ -129,6 +129,9 @@ pub struct Summary {
     pub located_switches: usize,
     /// Sampled mode, tank laws: the port reserve at the end (J).
     pub port_reserve: f64,
+    /// Sampled mode, tank laws: samples whose torque the look-ahead softened before it
+    /// was held (its predicted work exceeded half the controller's storage).
+    pub port_limited_samples: u64,
     /// Sampled mode, tank laws: the smallest port scale `γ` of the run (1 when the
     /// potentials never paid).
     pub min_port_scale: f64,
