@@ -168,6 +168,11 @@ fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result
                 String::new()
             };
             format!(", port deficit {:.3e} J{soft}", m.port_deficit)
+        } else if r.mode == Mode::Continuous && m.refined_steps > 0 {
+            format!(
+                ", integrator error {:.3e} J ({} steps refined)",
+                m.integrator_error, m.refined_steps
+            )
         } else {
             String::new()
         };
@@ -180,6 +185,13 @@ fn study(sc: &Scenario, opts: StudyOptions, out: PathBuf, quiet: bool) -> Result
             errs.join(", "),
             m.wall_time_s
         );
+        if r.mode == Mode::Continuous && m.refined_steps * 20 > m.steps.max(1) {
+            let _ = writeln!(
+                o,
+                "            {} of {} steps had to be refined: the step is long for this robot's dynamics (raise `substeps` under [rates])",
+                m.refined_steps, m.steps
+            );
+        }
         // The largest rise that was not the integrator's noise, with its likely cause.
         if let Some(c) = m
             .rise_causes

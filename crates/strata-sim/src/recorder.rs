@@ -379,7 +379,8 @@ impl Recorder {
             port_paid: ctrl.report().port_paid(),
             port_deficit: ctrl.report().port_deficit(),
             port_reserve: cio::port(ctrl).0,
-            located_switches: run.located_switches,
+            refined_steps: run.refined_steps,
+            integrator_error: run.integrator_error,
             min_port_scale: self.min_port_scale,
             port_limited_samples: ctrl.report().port_limited_samples(),
             integrator_energy_error: None,
@@ -400,6 +401,9 @@ pub struct RunInfo {
     pub wall_time_s: f64,
     /// Energy bookkeeping at the end.
     pub books: Books,
-    /// Continuous mode: steps redone because a clutch switched inside them.
-    pub located_switches: usize,
+    /// Continuous mode, tank laws: steps redone in shorter ones because the audited
+    /// energy rose over them.
+    pub refined_steps: usize,
+    /// The rise of those steps that the shorter ones did not repeat (J).
+    pub integrator_error: f64,
 }

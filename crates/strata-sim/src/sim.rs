@@ -65,7 +65,8 @@ pub fn simulate(
         next_setpoint: 0,
         report_every: (periods / 100).max(1),
         progress,
-        located_switches: 0,
+        refined_steps: 0,
+        integrator_error: 0.0,
     };
     let ctrl = match mode {
         Mode::Continuous => lp.continuous(ctrl, q, qd),
@@ -78,7 +79,8 @@ pub fn simulate(
         steps: periods * sc.substeps,
         wall_time_s: start.elapsed().as_secs_f64(),
         books: lp.books,
-        located_switches: lp.located_switches,
+        refined_steps: lp.refined_steps,
+        integrator_error: lp.integrator_error,
     };
     let (log, summary) = lp.rec.finish(sc, &ctrl, info);
     Ok(Run {
@@ -106,14 +108,17 @@ struct Loop<'a, 'p> {
     next_setpoint: usize,
     report_every: usize,
     progress: &'p mut dyn FnMut(f64),
-    /// Continuous mode: steps inside which a clutch switched and the audited energy rose
-    /// by more than the audit's noise threshold (redone, [`Loop::locate_switch`]).
-    located_switches: usize,
+    /// Continuous mode, tank laws: steps whose audited energy rose by more than the
+    /// audit's noise threshold (redone, [`Loop::refine_step`]), and the rise the
+    /// redone steps did not repeat (J): the integrator's error, not the controller's.
+    refined_steps: usize,
+    integrator_error: f64,
 }
 
-/// A step with a clutch switch inside is redone in this many steps …
+/// A step whose audited energy rose is redone in this many steps …
 const EVENT_SPLIT: usize = 16;
-/// … and the one of those with the switch again, down to this many levels (`h / 256`).
+/// … and those of them in which it rose again or a clutch switched, down to this many
+/// levels (`h / 256`).
 const EVENT_DEPTH: u32 = 2;
 
 /// Continuous mode's RK4 system: the state `(q, q̇, controller state, ext_work)`.
@@ -254,8 +259,8 @@ impl Loop<'_, '_> {
         };
         let mut rk = Rk4::new(len);
         let mut y_start = vec![0.0; len];
-        // A second controller of the same law measures the energy of a step inside which a
-        // clutch switched (the classical law has no clutch).
+        // A second controller of the same law measures the audited energy at the ends of
+        // every step (the classical law generates energy by design and is not refined).
         let mut probe = match sys.ctrl.kind() {
             ControllerKind::Classical => None,
             kind => Some(
@@ -263,6 +268,9 @@ impl Loop<'_, '_> {
                     .map_err(control_at(0.0))?,
             ),
         };
+        // The audited energy at the start of the next step, when the last step's end
+        // still holds it (no clamp, no refinement).
+        let mut start_energy: Option<f64> = None;
         for step in 0..steps {
             let t = step as f64 * h;
             sys.set_joints(&y);
@@ -291,24 +299,32 @@ impl Loop<'_, '_> {
             sys.ctrl
                 .read_state(&y[is..is + ns])
                 .map_err(control_at(t1))?;
-            let rose = match probe.as_mut() {
-                Some(probe) if sys.ctrl.clutch_switch_pending() => {
-                    sys.audited_energy_with(probe, &y, t1)?
-                        - sys.audited_energy_with(probe, &y_start, t)?
-                        > NOISE_THRESHOLD
-                }
-                _ => false,
+            let end = match probe.as_mut() {
+                Some(probe) => Some(sys.audited_energy_with(probe, &y, t1)?),
+                None => None,
             };
-            if rose {
-                // A clutch switched inside the step, and the latched β made the audited
-                // energy rise: redo the step with the switch located.
-                sys.ctrl.release_clutch();
-                y.copy_from_slice(&y_start);
-                self.located_switches += 1;
-                self.locate_switch(&mut sys, &mut rk, t, h, &mut y, EVENT_DEPTH)?;
-            } else {
-                sys.ctrl.release_clutch();
-                self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t1)?;
+            let start = match (probe.as_mut(), start_energy.take()) {
+                (Some(_), Some(e)) if applied == self.next_setpoint => Some(e),
+                (Some(probe), _) => Some(sys.audited_energy_with(probe, &y_start, t)?),
+                _ => None,
+            };
+            sys.ctrl.release_clutch();
+            match (probe.as_mut(), start, end) {
+                (Some(probe), Some(e0), Some(e1)) if e1 - e0 > NOISE_THRESHOLD => {
+                    // The audited energy rose: redo the step in shorter ones, shortest
+                    // where it still rises, and book what the long step made up as the
+                    // integrator's.
+                    y.copy_from_slice(&y_start);
+                    self.refined_steps += 1;
+                    self.refine_step(&mut sys, probe, &mut rk, (t, h), &mut y, EVENT_DEPTH)?;
+                    let e = sys.audited_energy_with(probe, &y, t1)?;
+                    self.integrator_error += (e1 - e0) - (e - e0).max(0.0).min(e1 - e0);
+                    start_energy = Some(e);
+                }
+                _ => {
+                    let clamped = self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t1)?;
+                    start_energy = if clamped == 0.0 { end } else { None };
+                }
             }
         }
         let t = steps as f64 * h;
@@ -321,30 +337,40 @@ impl Loop<'_, '_> {
         Ok(sys.ctrl)
     }
 
-    /// Integrates `[t, t + h]` from `y` across a clutch switch in [`EVENT_SPLIT`] steps,
-    /// each with the clutch latched at its own start, and splits again (down to `depth`
-    /// levels) a step inside which a clutch switched: the latched clutch is then wrong
-    /// over at most `h / EVENT_SPLIT^depth`, and the steps around the switch, where the
-    /// dynamics change fastest, are short.
-    fn locate_switch(
+    /// Integrates `[t, t + h]` from `y` in [`EVENT_SPLIT`] steps, each with the clutch
+    /// latched at its own start, and splits again (down to `depth` levels) a step inside
+    /// which a clutch switched or the audited energy rose by more than the noise
+    /// threshold: a clutch switch, a valve, a rank change or a load edge is then met by
+    /// steps of `h / EVENT_SPLIT^depth`, and the steps around it, where the dynamics
+    /// change fastest, are short.
+    fn refine_step(
         &mut self,
         sys: &mut ClosedLoop,
+        probe: &mut Controller,
         rk: &mut Rk4,
-        t: f64,
-        h: f64,
+        (t, h): (f64, f64),
         y: &mut [f64],
         depth: u32,
     ) -> SimResult<()> {
         let dt = h / EVENT_SPLIT as f64;
         let mut y_start = y.to_vec();
+        let mut e0 = sys.audited_energy_with(probe, y, t)?;
         for j in 0..EVENT_SPLIT {
             let tj = t + j as f64 * dt;
             y_start.copy_from_slice(y);
-            if self.latched_step(sys, rk, tj, dt, y)? && depth > 1 {
+            let switched = self.latched_step(sys, rk, tj, dt, y)?;
+            let e1 = sys.audited_energy_with(probe, y, tj + dt)?;
+            if depth > 1 && (switched || e1 - e0 > NOISE_THRESHOLD) {
                 y.copy_from_slice(&y_start);
-                self.locate_switch(sys, rk, tj, dt, y, depth - 1)?;
+                self.refine_step(sys, probe, rk, (tj, dt), y, depth - 1)?;
+                e0 = sys.audited_energy_with(probe, y, tj + dt)?;
             } else {
-                self.finish_latched(sys, y, tj + dt)?;
+                let clamped = self.finish_latched(sys, y, tj + dt)?;
+                e0 = if clamped == 0.0 {
+                    e1
+                } else {
+                    sys.audited_energy_with(probe, y, tj + dt)?
+                };
             }
         }
         sys.ctrl.set_period(h).map_err(control_at(t + h))
@@ -379,8 +405,9 @@ impl Loop<'_, '_> {
         Ok(sys.ctrl.clutch_switch_pending())
     }
 
-    /// Ends a latched step at `t`: releases the clutch and clamps the tanks.
-    fn finish_latched(&mut self, sys: &mut ClosedLoop, y: &mut [f64], t: f64) -> SimResult<()> {
+    /// Ends a latched step at `t`: releases the clutch and clamps the tanks; returns the
+    /// energy the clamp moved.
+    fn finish_latched(&mut self, sys: &mut ClosedLoop, y: &mut [f64], t: f64) -> SimResult<f64> {
         let (is, ns) = (2 * sys.n, sys.ns);
         sys.ctrl.release_clutch();
         self.clamp_tanks(&mut sys.ctrl, &mut y[is..is + ns], t)
@@ -454,8 +481,8 @@ impl Loop<'_, '_> {
     }
 
     /// Clamps the tanks in the controller state `s` to `[0, E_max]` after a step and
-    /// books the energy the clamp moved.
-    fn clamp_tanks(&mut self, ctrl: &mut Controller, s: &mut [f64], t: f64) -> SimResult<()> {
+    /// books the energy the clamp moved (returned).
+    fn clamp_tanks(&mut self, ctrl: &mut Controller, s: &mut [f64], t: f64) -> SimResult<f64> {
         ctrl.read_state(s).map_err(control_at(t))?;
         let c = ctrl.clamp_state();
         if c > 0.0 {
@@ -463,7 +490,8 @@ impl Loop<'_, '_> {
         } else {
             self.books.clamp_removed -= c;
         }
-        ctrl.write_state(s).map_err(control_at(t))
+        ctrl.write_state(s).map_err(control_at(t))?;
+        Ok(c)
     }
 
     /// Sampled mode from `(q, q̇)`; returns the controller after its last evaluation (at

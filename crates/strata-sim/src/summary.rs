@@ -123,10 +123,15 @@ pub struct Summary {
     /// Sampled mode, tank laws: generated energy nothing could pay (J; 0 when
     /// discrete-time passivity held at every sample).
     pub port_deficit: f64,
-    /// Continuous mode: integration steps inside which a clutch switched, redone with
-    /// the switch located to `h/1024`, so that the latched clutch is wrong over at most
-    /// that long.
-    pub located_switches: usize,
+    /// Continuous mode, tank laws: integration steps over which the audited energy rose
+    /// by more than 1e-9 J, redone in steps of `h/16` (`h/256` where it rose again or a
+    /// clutch switched), so that switches, valves, rank changes and load edges are met
+    /// by short steps.
+    pub refined_steps: usize,
+    /// Continuous mode, tank laws: the integrator's energy error the refinement found,
+    /// the rise of the long steps that the short ones did not repeat (J; not counted in
+    /// `energy_generated`, which comes from the refined trajectory).
+    pub integrator_error: f64,
     /// Sampled mode, tank laws: the port reserve at the end (J).
     pub port_reserve: f64,
     /// Sampled mode, tank laws: samples whose torque the look-ahead softened before it

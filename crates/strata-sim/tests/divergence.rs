@@ -55,7 +55,7 @@ fn an_unreachable_target_is_reported_as_divergence() {
     // local tanks generate nothing here.
     for kind in [ControllerKind::LocalTanks, ControllerKind::GlobalTank] {
         let run = simulate(&sc, kind, Mode::Continuous, &mut |_| {}).unwrap();
-        assert!(run.summary.located_switches > 0, "{kind:?}");
+        assert!(run.summary.refined_steps > 0, "{kind:?}");
         if kind == ControllerKind::LocalTanks {
             assert!(
                 run.summary.max_energy_increase <= 1e-6,
