@@ -144,6 +144,14 @@ impl<'a> Plant<'a> {
         &self.tau_ext
     }
 
+    /// The plant's energy `T + U_g` at `(q, q̇)` (its own kinematics updated).
+    pub fn energy(&mut self, t: f64, q: &DVector<f64>, qd: &DVector<f64>) -> SimResult<f64> {
+        strata_dynamics::update_kinematics(self.model, &mut self.data, q, qd)
+            .map_err(dynamics_at(t))?;
+        Ok(strata_dynamics::kinetic_energy(self.model, &self.data)
+            + strata_dynamics::potential_energy(self.model, &self.data))
+    }
+
     /// Kinetic energy at the state of the last [`Plant::load`].
     pub fn kinetic(&self) -> f64 {
         strata_dynamics::kinetic_energy(self.model, &self.data)

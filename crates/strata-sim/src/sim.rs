@@ -152,6 +152,13 @@ impl ClosedLoop<'_> {
     }
 }
 
+/// The plant energy gained from `(z0, e0)` to `(z1, e1)` beyond the work of the held
+/// torque and the loads (`z[2n]`, the loads' work so far).
+fn made_up(tau: &DVector<f64>, (z0, e0): (&[f64], f64), (z1, e1): (&[f64], f64), n: usize) -> f64 {
+    let work: f64 = (0..n).map(|i| tau[i] * (z1[i] - z0[i])).sum();
+    e1 - e0 - work - (z1[2 * n] - z0[2 * n])
+}
+
 /// `q`, `q̇` from the leading `2n` numbers of an RK4 state.
 fn read_joints(y: &[f64], q: &mut DVector<f64>, qd: &mut DVector<f64>) {
     let n = q.len();
@@ -205,6 +212,12 @@ impl HeldTorque<'_> {
     /// Reads `q`, `q̇` from the RK4 state.
     fn set_joints(&mut self, z: &[f64]) {
         read_joints(z, &mut self.q, &mut self.qd);
+    }
+
+    /// The plant's energy `T + U_g` at the state `z`.
+    fn energy(&mut self, t: f64, z: &[f64]) -> SimResult<f64> {
+        self.set_joints(z);
+        self.plant.energy(t, &self.q, &self.qd)
     }
 }
 
@@ -271,6 +284,8 @@ impl Loop<'_, '_> {
         // The audited energy at the start of the next step, when the last step's end
         // still holds it (no clamp, no refinement).
         let mut start_energy: Option<f64> = None;
+        // The audit's noise threshold is per control period: per RK4 step, its share.
+        let noise = NOISE_THRESHOLD / substeps as f64;
         for step in 0..steps {
             let t = step as f64 * h;
             sys.set_joints(&y);
@@ -310,13 +325,14 @@ impl Loop<'_, '_> {
             };
             sys.ctrl.release_clutch();
             match (probe.as_mut(), start, end) {
-                (Some(probe), Some(e0), Some(e1)) if e1 - e0 > NOISE_THRESHOLD => {
+                (Some(probe), Some(e0), Some(e1)) if e1 - e0 > noise => {
                     // The audited energy rose: redo the step in shorter ones, shortest
                     // where it still rises, and book what the long step made up as the
                     // integrator's.
                     y.copy_from_slice(&y_start);
                     self.refined_steps += 1;
-                    self.refine_step(&mut sys, probe, &mut rk, (t, h), &mut y, EVENT_DEPTH)?;
+                    let span = (t, h, noise / EVENT_SPLIT as f64);
+                    self.refine_step(&mut sys, probe, &mut rk, span, &mut y, EVENT_DEPTH)?;
                     let e = sys.audited_energy_with(probe, &y, t1)?;
                     self.integrator_error += (e1 - e0) - (e - e0).max(0.0).min(e1 - e0);
                     start_energy = Some(e);
@@ -348,7 +364,7 @@ impl Loop<'_, '_> {
         sys: &mut ClosedLoop,
         probe: &mut Controller,
         rk: &mut Rk4,
-        (t, h): (f64, f64),
+        (t, h, noise): (f64, f64, f64),
         y: &mut [f64],
         depth: u32,
     ) -> SimResult<()> {
@@ -360,9 +376,10 @@ impl Loop<'_, '_> {
             y_start.copy_from_slice(y);
             let switched = self.latched_step(sys, rk, tj, dt, y)?;
             let e1 = sys.audited_energy_with(probe, y, tj + dt)?;
-            if depth > 1 && (switched || e1 - e0 > NOISE_THRESHOLD) {
+            if depth > 1 && (switched || e1 - e0 > noise) {
                 y.copy_from_slice(&y_start);
-                self.refine_step(sys, probe, rk, (tj, dt), y, depth - 1)?;
+                let span = (tj, dt, noise / EVENT_SPLIT as f64);
+                self.refine_step(sys, probe, rk, span, y, depth - 1)?;
                 e0 = sys.audited_energy_with(probe, y, tj + dt)?;
             } else {
                 let clamped = self.finish_latched(sys, y, tj + dt)?;
@@ -494,6 +511,44 @@ impl Loop<'_, '_> {
         Ok(c)
     }
 
+    /// One RK4 step of the plant under the held torque from `(t, z)` with plant energy
+    /// `e0`; returns the energy at its end. Held torque and loads deliver exactly
+    /// `τᵀΔq + ΔW_ext`, so an energy rise beyond that of more than the noise threshold
+    /// is the integrator's (a load edge, a near-singular `M`, dynamics faster than the
+    /// step): the step is redone in [`EVENT_SPLIT`] (down to `depth` levels) and what the
+    /// long one made up is booked as the integrator's error.
+    fn hold_step(
+        &mut self,
+        sys: &mut HeldTorque,
+        rk: &mut Rk4,
+        (t, h, noise): (f64, f64, f64),
+        z: &mut [f64],
+        e0: f64,
+        depth: u32,
+    ) -> SimResult<f64> {
+        let n = sys.n;
+        let start = z.to_vec();
+        rk.step(sys, t, h, z)?;
+        if !finite(z) {
+            return Err(SimError::not_finite(t + h));
+        }
+        let e1 = sys.energy(t + h, z)?;
+        let rise = made_up(&sys.tau, (&start, e0), (z, e1), n);
+        if depth == 0 || rise <= noise {
+            return Ok(e1);
+        }
+        z.copy_from_slice(&start);
+        self.refined_steps += 1;
+        let dt = h / EVENT_SPLIT as f64;
+        let mut e = e0;
+        for j in 0..EVENT_SPLIT {
+            let span = (t + j as f64 * dt, dt, noise / EVENT_SPLIT as f64);
+            e = self.hold_step(sys, rk, span, z, e, depth - 1)?;
+        }
+        self.integrator_error += rise - made_up(&sys.tau, (&start, e0), (z, e), n).clamp(0.0, rise);
+        Ok(e)
+    }
+
     /// Sampled mode from `(q, q̇)`; returns the controller after its last evaluation (at
     /// the final state).
     fn sampled(
@@ -518,6 +573,8 @@ impl Loop<'_, '_> {
             n,
         };
         let mut rk = Rk4::new(len);
+        // The audit's noise threshold is per control period: per RK4 step, its share.
+        let noise = NOISE_THRESHOLD / substeps as f64;
         for period in 0..periods {
             let t = period as f64 * dt;
             sys.set_joints(&z);
@@ -531,12 +588,10 @@ impl Loop<'_, '_> {
             let sample = plant_sample(&sys, t);
             self.record(&ctrl, sample, Some(period))?;
             ctrl.advance();
+            let mut e0 = sys.energy(t, &z)?;
             for sub in 0..substeps {
                 let ts = t + sub as f64 * h;
-                rk.step(&mut sys, ts, h, &mut z)?;
-                if !finite(&z) {
-                    return Err(SimError::not_finite(ts + h));
-                }
+                e0 = self.hold_step(&mut sys, &mut rk, (ts, h, noise), &mut z, e0, EVENT_DEPTH)?;
             }
         }
         let t = periods as f64 / sc.control_rate;
