@@ -16,6 +16,7 @@ pub fn report(study: &Study) -> String {
     let mut s = String::new();
     header(&mut s, study);
     summary_table(&mut s, study);
+    integrator_and_port(&mut s, study);
     rise_causes(&mut s, study);
     levels_table(&mut s, study);
     convergence_table(&mut s, study);
@@ -122,6 +123,63 @@ fn summary_table(s: &mut String, study: &Study) {
         }
         let _ = write!(line, " {:.3} |", m.wall_time_s);
         let _ = writeln!(s, "{line}");
+    }
+    s.push('\n');
+}
+
+/// The tank laws' two separations of the controller's energy from the rest: in
+/// continuous mode the steps refined because the audited energy rose and the integrator's
+/// error they found; in sampled mode the port guard's books.
+fn integrator_and_port(s: &mut String, study: &Study) {
+    let tank_runs: Vec<_> = study
+        .runs
+        .iter()
+        .filter(|r| r.kind != strata_control::ControllerKind::Classical)
+        .collect();
+    let Some(first) = tank_runs.first() else {
+        return;
+    };
+    if first.mode == Mode::Continuous {
+        let _ = writeln!(
+            s,
+            "Integration steps over which the audited energy rose by more than the noise threshold are redone in \
+             steps of h/16 (h/256 where it rose again); what the long steps made up is the integrator's error, \
+             not counted as generated:\n\n| controller | steps refined | integrator error [J] |\n|---|---|---|"
+        );
+        for r in &tank_runs {
+            let m = &r.summary;
+            let _ = writeln!(
+                s,
+                "| {} | {} of {} | {} |",
+                m.controller,
+                m.refined_steps,
+                m.steps,
+                e(m.integrator_error)
+            );
+        }
+    } else {
+        let _ = writeln!(
+            s,
+            "Passivity at the controller's port, sample by sample (the held torque's work against the storage; \
+             `docs/theory.md`, passivity in discrete time). A plant step whose energy rose beyond the work of the \
+             held torque and the loads is refined as in continuous mode; its error is the integrator's:\n\n\
+             | controller | port deficit [J] | paid by the guard [J] | smallest γ | samples softened in advance | \
+             steps refined | integrator error [J] |\n|---|---|---|---|---|---|---|"
+        );
+        for r in &tank_runs {
+            let m = &r.summary;
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.3} | {} | {} | {} |",
+                m.controller,
+                e(m.port_deficit),
+                e(m.port_paid),
+                m.min_port_scale,
+                m.port_limited_samples,
+                m.refined_steps,
+                e(m.integrator_error)
+            );
+        }
     }
     s.push('\n');
 }
