@@ -3,15 +3,15 @@
 //! paper (`paper_checks`).
 
 use super::output::OutputError;
-use crate::plot::{write_figures, STEP_WINDOW};
+use crate::plot::{write_figure, FigureKind, STEP_WINDOW};
 use crate::scenario::{PaperChecks, Scenario};
 use crate::sim::Run;
 use std::path::Path;
 
 /// One figure of a study.
 pub struct Figure {
-    /// What the plotting module draws it as.
-    drawn: &'static str,
+    /// What the plotting module draws.
+    drawn: FigureKind,
     /// File stem in the study's directory (`.png` and `.svg`).
     pub file: &'static str,
     /// Short title.
@@ -25,7 +25,7 @@ pub struct Figure {
 /// The five figures, in the order of the report.
 pub const FIGURES: [Figure; 5] = [
     Figure {
-        drawn: "fig4_energies",
+        drawn: FigureKind::Energies,
         file: "energies",
         title: "energies",
         caption: "kinetic, potential (Σ V_i), tank and total energy per controller; shaded: \
@@ -33,14 +33,15 @@ pub const FIGURES: [Figure; 5] = [
         paper: (PaperChecks::Simulation, 4),
     },
     Figure {
-        drawn: "fig5_errors",
+        drawn: FigureKind::Errors,
         file: "errors",
         title: "task errors",
-        caption: "task errors per level, the controllers overlaid.",
+        caption: "task errors per level in their units (positions in m, orientations and \
+                  revolute joints in rad), the controllers overlaid.",
         paper: (PaperChecks::Simulation, 5),
     },
     Figure {
-        drawn: "fig6_level_energies",
+        drawn: FigureKind::LevelEnergies,
         file: "level_energies",
         title: "level energies",
         caption: "level energies S_i, one column per controller; shaded: S_i rises; green: \
@@ -48,18 +49,18 @@ pub const FIGURES: [Figure; 5] = [
         paper: (PaperChecks::Simulation, 6),
     },
     Figure {
-        drawn: "fig7_level_potentials",
+        drawn: FigureKind::LevelPotentials,
         file: "level_potentials",
         title: "level potentials",
-        caption: "level potentials V_i (at x̂_i for tank levels) and total energy, the \
+        caption: "level potentials V_i (at xhat_i for tank levels) and total energy, the \
                   controllers overlaid; grey: the first {w} s after each set-point change.",
         paper: (PaperChecks::Experiment, 7),
     },
     Figure {
-        drawn: "fig8_deviations",
+        drawn: FigureKind::Deviations,
         file: "deviations",
         title: "deviations",
-        caption: "deviations ‖x̂_i − x_i‖ of the levels ≥ 2 and the lowest level's error in \
+        caption: "deviations ‖xhat_i − x_i‖ of the levels ≥ 2 and the lowest level's error in \
                   its original coordinates, the controllers overlaid; grey: the first {w} s \
                   after each set-point change.",
         paper: (PaperChecks::Experiment, 8),
@@ -80,16 +81,8 @@ impl Figure {
 
 /// Draws the figures of `runs` into `dir` under the file names of [`FIGURES`].
 pub fn write(dir: &Path, runs: &[&Run], sc: &Scenario) -> Result<(), OutputError> {
-    write_figures(dir, runs, sc)?;
     for f in &FIGURES {
-        for ext in ["png", "svg"] {
-            let from = dir.join(format!("{}.{ext}", f.drawn));
-            let to = dir.join(format!("{}.{ext}", f.file));
-            std::fs::rename(&from, &to).map_err(|source| OutputError::Io {
-                path: to.display().to_string(),
-                source,
-            })?;
-        }
+        write_figure(dir, f.file, f.drawn, runs, sc, f.paper_figure(sc))?;
     }
     Ok(())
 }

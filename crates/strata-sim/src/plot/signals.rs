@@ -1,0 +1,320 @@
+//! What the task figures plot for a level, and in which unit: the unit of a coordinate
+//! follows from its task (positions in m, orientations in rad, joints in rad or m by joint
+//! type, manipulability without a unit), and signals of one quantity and unit share a
+//! panel, at most [`PER_PANEL`] to a panel.
+
+use crate::scenario::{LevelDef, Scenario, TaskKind};
+use crate::sim::Run;
+use strata_control::geometry::rotation_difference;
+use strata_control::Stiffness;
+use strata_dynamics::model::DofKind;
+
+/// Most signals in one panel (each gets its own colour).
+pub const PER_PANEL: usize = 7;
+
+/// Physical unit of a coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Unit {
+    /// Metres.
+    Metre,
+    /// Radians.
+    Radian,
+    /// No unit (manipulability).
+    None,
+    /// Metres and radians in one norm.
+    Mixed,
+}
+
+impl Unit {
+    /// The bracketed unit of an axis label.
+    pub fn bracket(self) -> &'static str {
+        match self {
+            Unit::Metre => "[m]",
+            Unit::Radian => "[rad]",
+            Unit::None => "[-]",
+            Unit::Mixed => "[m, rad]",
+        }
+    }
+
+    fn join(self, other: Unit) -> Unit {
+        if self == other {
+            self
+        } else {
+            Unit::Mixed
+        }
+    }
+}
+
+/// Unit of a joint's position.
+fn joint_unit(sc: &Scenario, name: &str) -> Unit {
+    match sc.model.bodies().iter().find(|b| b.joint_name == name) {
+        Some(b) if b.kind == DofKind::Prismatic => Unit::Metre,
+        _ => Unit::Radian,
+    }
+}
+
+/// Unit of a task's coordinates.
+fn task_unit(sc: &Scenario, kind: &TaskKind) -> Unit {
+    match kind {
+        TaskKind::Position { .. } => Unit::Metre,
+        TaskKind::Orientation { .. } => Unit::Radian,
+        TaskKind::Joints(j) | TaskKind::JointSum(j) => j
+            .iter()
+            .map(|n| joint_unit(sc, n))
+            .reduce(Unit::join)
+            .unwrap_or(Unit::Radian),
+        TaskKind::Manipulability { .. } => Unit::None,
+    }
+}
+
+/// Unit of a level's error and deviation norms.
+pub fn level_unit(sc: &Scenario, l: &LevelDef) -> Unit {
+    l.tasks
+        .iter()
+        .map(|t| task_unit(sc, &t.kind))
+        .reduce(Unit::join)
+        .unwrap_or(Unit::None)
+}
+
+/// How a signal is computed from a run's log (column offsets within the level's
+/// coordinates `x_i_k`, `xd_i_k`, 1-based `k`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Source {
+    /// `x_k − x_k^d`.
+    Component(usize),
+    /// `‖x − x^d‖` over `len` coordinates from `k`.
+    Norm(usize, usize),
+    /// Rotation angle of `R R_dᵀ` (9 coordinates from `k`).
+    Angle(usize),
+    /// `x_k` itself.
+    Value(usize),
+}
+
+/// One plotted signal of a level.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal {
+    /// Legend text.
+    pub name: String,
+    /// Unit.
+    pub unit: Unit,
+    /// The quantity, for the axis label (`position error`, `joint`, …).
+    pub quantity: String,
+    /// What the caption says is shown.
+    pub shows: String,
+    /// Signals of the same group share panels.
+    pub group: String,
+    /// A unilateral bound drawn as a reference line (the signal is then a value).
+    pub bound: Option<f64>,
+    source: Source,
+}
+
+/// A joint name without its trailing index (`left_arm_3` → `left_arm`), so that the
+/// joints of one limb share a panel.
+fn limb(name: &str) -> &str {
+    name.trim_end_matches(|c: char| c.is_ascii_digit())
+        .trim_end_matches(['_', '-', ' '])
+}
+
+/// The signals of level `l` (1-based index `lvl`).
+pub fn level_signals(sc: &Scenario, l: &LevelDef) -> Vec<Signal> {
+    let positions: usize = l
+        .tasks
+        .iter()
+        .map(|t| match &t.kind {
+            TaskKind::Position { axes, .. } => axes.len(),
+            _ => 0,
+        })
+        .sum();
+    let mut out = Vec::new();
+    let mut k = 1;
+    for t in &l.tasks {
+        let unit = task_unit(sc, &t.kind);
+        let sig = |name: String, quantity: &str, shows: &str, group: &str, source| Signal {
+            name,
+            unit,
+            quantity: quantity.into(),
+            shows: shows.into(),
+            group: group.into(),
+            bound: None,
+            source,
+        };
+        if let Stiffness::Unilateral {
+            bound,
+            active_below,
+            ..
+        } = t.stiffness
+        {
+            let label = t.kind.label();
+            let side = if active_below { "below" } else { "above" };
+            out.push(Signal {
+                bound: Some(bound),
+                ..sig(
+                    label.clone(),
+                    &label,
+                    &format!("{label} (its spring acts {side} {bound}, dotted)"),
+                    &label,
+                    Source::Value(k),
+                )
+            });
+            k += 1;
+            continue;
+        }
+        match &t.kind {
+            TaskKind::Position { frame, axes } if positions <= 3 => {
+                for (j, a) in axes.iter().enumerate() {
+                    let axis = ["x", "y", "z"][*a];
+                    out.push(sig(
+                        format!("{frame} {axis}"),
+                        "position error",
+                        "x − x_d",
+                        frame,
+                        Source::Component(k + j),
+                    ));
+                }
+                k += axes.len();
+            }
+            TaskKind::Position { frame, axes } => {
+                out.push(sig(
+                    frame.clone(),
+                    "position error",
+                    "‖p − p_d‖",
+                    "position",
+                    Source::Norm(k, axes.len()),
+                ));
+                k += axes.len();
+            }
+            TaskKind::Orientation { frame } => {
+                out.push(sig(
+                    frame.clone(),
+                    "orientation error",
+                    "angle of R R_dᵀ",
+                    "orientation",
+                    Source::Angle(k),
+                ));
+                k += 9;
+            }
+            TaskKind::Joints(j) => {
+                for (n, name) in j.iter().enumerate() {
+                    out.push(Signal {
+                        unit: joint_unit(sc, name),
+                        ..sig(
+                            name.clone(),
+                            "joint error",
+                            "q − q_d",
+                            limb(name),
+                            Source::Component(k + n),
+                        )
+                    });
+                }
+                k += j.len();
+            }
+            kind => {
+                let label = kind.label();
+                let quantity = match kind {
+                    TaskKind::Manipulability { .. } => "manipulability error",
+                    _ => "error",
+                };
+                out.push(sig(
+                    label.clone(),
+                    quantity,
+                    "x − x_d",
+                    &label,
+                    Source::Component(k),
+                ));
+                k += 1;
+            }
+        }
+    }
+    out
+}
+
+/// `signals` grouped into panels: one quantity, unit and group per panel, in the order
+/// of first appearance, at most [`PER_PANEL`] signals each.
+pub fn panels(signals: Vec<Signal>) -> Vec<Vec<Signal>> {
+    let mut groups: Vec<Vec<Signal>> = Vec::new();
+    for s in signals {
+        let same = |g: &Vec<Signal>| {
+            let f = &g[0];
+            f.group == s.group && f.unit == s.unit && f.quantity == s.quantity
+        };
+        match groups.iter_mut().find(|g| same(g)) {
+            Some(g) => g.push(s),
+            None => groups.push(vec![s]),
+        }
+    }
+    groups
+        .into_iter()
+        .flat_map(|g| {
+            let n = g.len().div_ceil(PER_PANEL);
+            let per = g.len().div_ceil(n.max(1));
+            g.chunks(per.max(1))
+                .map(<[Signal]>::to_vec)
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+impl Signal {
+    /// The signal's values over a run's log of level `lvl` (1-based).
+    pub fn values(&self, run: &Run, lvl: usize) -> Vec<f64> {
+        let col = |p: &str, k: usize| {
+            run.log
+                .column(&format!("{p}_{lvl}_{k}"))
+                .unwrap_or_default()
+        };
+        match self.source {
+            Source::Component(k) => {
+                let (x, xd) = (col("x", k), col("xd", k));
+                x.iter().zip(&xd).map(|(a, b)| a - b).collect()
+            }
+            Source::Value(k) => col("x", k),
+            Source::Norm(k, len) => {
+                let cols: Vec<(Vec<f64>, Vec<f64>)> =
+                    (k..k + len).map(|c| (col("x", c), col("xd", c))).collect();
+                let n = cols.first().map_or(0, |c| c.0.len());
+                (0..n)
+                    .map(|r| {
+                        cols.iter()
+                            .map(|(x, xd)| (x[r] - xd[r]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    })
+                    .collect()
+            }
+            Source::Angle(k) => {
+                let cols: Vec<(Vec<f64>, Vec<f64>)> =
+                    (k..k + 9).map(|c| (col("x", c), col("xd", c))).collect();
+                let n = cols
+                    .iter()
+                    .map(|c| c.0.len().min(c.1.len()))
+                    .min()
+                    .unwrap_or(0);
+                (0..n)
+                    .map(|r| {
+                        let x: Vec<f64> = cols.iter().map(|c| c.0[r]).collect();
+                        let xd: Vec<f64> = cols.iter().map(|c| c.1[r]).collect();
+                        rotation_difference(&x, &xd).norm()
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// Whether the signal is a norm (at least zero), so that its axis starts at 0.
+    pub fn is_norm(&self) -> bool {
+        matches!(self.source, Source::Norm(..) | Source::Angle(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::limb;
+
+    #[test]
+    fn joints_of_a_limb_share_a_name() {
+        assert_eq!(limb("left_arm_7"), "left_arm");
+        assert_eq!(limb("torso_1"), "torso");
+        assert_eq!(limb("joint2"), "joint");
+        assert_eq!(limb("elbow"), "elbow");
+    }
+}
