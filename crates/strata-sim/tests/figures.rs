@@ -279,7 +279,7 @@ fn paper_sim_figures_have_units_and_stay_in_their_panels() {
         labels,
         [
             "position error [m]",
-            "error [rad]",
+            "joint sum error [rad]",
             "joint error [rad]",
             "joint error [m]",
             "m_kin(tcp) [-]"

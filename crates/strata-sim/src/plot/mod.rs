@@ -26,8 +26,6 @@ mod panel;
 mod signals;
 mod style;
 
-pub use signals::{level_signals, level_unit, Signal, Unit};
-
 use crate::scenario::Scenario;
 use crate::sim::Run;
 use panel::Key;

@@ -75,7 +75,32 @@ fn signal_panel(input: &Input, lvl: usize, sigs: &[Signal]) -> Panel {
         all.iter().map(|y| y.as_slice()),
         norms || first.bound.is_none(),
     );
+    p.notes
+        .extend(coinciding(sigs, &all, 0.01 * (p.y.1 - p.y.0)));
     p
+}
+
+/// Notes naming the signals whose curves lie on each other in every run (within `tol`),
+/// so that a curve hidden under another is not taken for missing. `ys` holds the runs'
+/// signals run by run.
+fn coinciding(sigs: &[Signal], ys: &[Vec<f64>], tol: f64) -> Vec<String> {
+    let n = sigs.len();
+    let mut out = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            let same = ys.chunks(n).all(|run| {
+                run[a].len() == run[b].len()
+                    && run[a]
+                        .iter()
+                        .zip(&run[b])
+                        .all(|(x, y)| (x - y).abs() <= tol)
+            });
+            if same {
+                out.push(format!("{} lies on {}", sigs[b].name, sigs[a].name));
+            }
+        }
+    }
+    out
 }
 
 /// Task errors per level in their units, the controllers overlaid.

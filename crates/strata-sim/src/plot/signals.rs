@@ -212,7 +212,7 @@ pub fn level_signals(sc: &Scenario, l: &LevelDef) -> Vec<Signal> {
                 let label = kind.label();
                 let quantity = match kind {
                     TaskKind::Manipulability { .. } => "manipulability error",
-                    _ => "error",
+                    _ => "joint sum error",
                 };
                 out.push(sig(
                     label.clone(),

@@ -72,18 +72,16 @@ pub fn controller_title(kind: ControllerKind) -> &'static str {
     }
 }
 
-/// Colours of the components of a signal group (joints, axes), distinct from each other
-/// and readable on white (Tableau 10 without grey).
-pub const PALETTE: [RGBColor; 9] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
+/// Colours of the signals of a panel with several (joints, axes): distinct from each
+/// other and from the controllers' red, blue and green, which they share panels with.
+pub const PALETTE: [RGBColor; 7] = [
     RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(0, 0, 0),
 ];
 
 /// Shading of intervals where an energy rises.
