@@ -3,7 +3,7 @@
 
 use super::axis::data_range;
 use super::panel::{draw_panel, Curve, Key, Panel, Swatch};
-use super::signals::{level_signals, level_unit, panels, Signal};
+use super::signals::{level_signals, level_unit, panels, PanelSignals, Signal};
 use super::style::{controller_color, controller_line, Line, PALETTE, STEP};
 use super::{col, controller_keys, title_area, BackendError, Input, PlotResult};
 use plotters::coord::Shift;
@@ -11,7 +11,7 @@ use plotters::prelude::*;
 use strata_control::Stiffness;
 
 /// The panels of the task-error figure: `(level, signals)`, level 1-based.
-pub fn error_panels(input: &Input) -> Vec<(usize, Vec<Signal>)> {
+pub fn error_panels(input: &Input) -> Vec<(usize, PanelSignals)> {
     input
         .sc
         .levels
@@ -28,13 +28,13 @@ pub fn error_panels(input: &Input) -> Vec<(usize, Vec<Signal>)> {
 /// A panel of signals of level `lvl`, the controllers overlaid: one signal is drawn in
 /// the controllers' colours; several get a colour each (legend in the header) and the
 /// controllers are told apart by line style.
-fn signal_panel(input: &Input, lvl: usize, sigs: &[Signal]) -> Panel {
+fn signal_panel(input: &Input, lvl: usize, panel: &PanelSignals) -> Panel {
     let l = &input.sc.levels[lvl - 1];
+    let sigs = &panel.signals;
     let first = &sigs[0];
-    let what = if sigs.len() > 1 && first.quantity == "joint error" {
-        format!("{} ({})", first.shows, first.group)
-    } else {
-        first.shows.clone()
+    let what = match &panel.limb {
+        Some(limb) => format!("{} ({limb})", first.shows),
+        None => first.shows.clone(),
     };
     let y_label = format!("{} {}", first.quantity, first.unit.bracket());
     let mut p = Panel::new(

@@ -103,19 +103,30 @@ pub struct Signal {
     pub shows: String,
     /// Signals of the same group share panels.
     pub group: String,
+    /// The limb of a joint (the name without its index), the name otherwise: a group too
+    /// large for one panel is split between limbs.
+    pub limb: String,
     /// A unilateral bound drawn as a reference line (the signal is then a value).
     pub bound: Option<f64>,
     source: Source,
 }
 
-/// A joint name without its trailing index (`left_arm_3` → `left_arm`), so that the
-/// joints of one limb share a panel.
-fn limb(name: &str) -> &str {
-    name.trim_end_matches(|c: char| c.is_ascii_digit())
-        .trim_end_matches(['_', '-', ' '])
+/// A joint name without its digits and the separators they leave at its ends
+/// (`left_arm_3` → `left_arm`, `wrist_1_joint` → `wrist__joint`), so that the joints of
+/// one limb share a key.
+fn limb(name: &str) -> String {
+    let s: String = name.chars().filter(|c| !c.is_ascii_digit()).collect();
+    let t = s.trim_matches(['_', '-', ' ']);
+    if t.is_empty() {
+        name.to_string()
+    } else {
+        t.to_string()
+    }
 }
 
-/// The signals of level `l` (1-based index `lvl`).
+/// The signals of level `l`: a position task's components when the level has at most
+/// three position coordinates (else its error norm), an orientation's rotation angle,
+/// every joint of a joint task, a unilateral task's coordinate with its bound.
 pub fn level_signals(sc: &Scenario, l: &LevelDef) -> Vec<Signal> {
     let positions: usize = l
         .tasks
@@ -127,9 +138,10 @@ pub fn level_signals(sc: &Scenario, l: &LevelDef) -> Vec<Signal> {
         .sum();
     let mut out = Vec::new();
     let mut k = 1;
-    for t in &l.tasks {
+    for (ti, t) in l.tasks.iter().enumerate() {
         let unit = task_unit(sc, &t.kind);
         let sig = |name: String, quantity: &str, shows: &str, group: &str, source| Signal {
+            limb: name.clone(),
             name,
             unit,
             quantity: quantity.into(),
@@ -197,11 +209,12 @@ pub fn level_signals(sc: &Scenario, l: &LevelDef) -> Vec<Signal> {
                 for (n, name) in j.iter().enumerate() {
                     out.push(Signal {
                         unit: joint_unit(sc, name),
+                        limb: limb(name),
                         ..sig(
                             name.clone(),
                             "joint error",
                             "q − q_d",
-                            limb(name),
+                            &format!("joints {ti}"),
                             Source::Component(k + n),
                         )
                     });
@@ -228,9 +241,19 @@ pub fn level_signals(sc: &Scenario, l: &LevelDef) -> Vec<Signal> {
     out
 }
 
+/// The signals of one panel.
+pub struct PanelSignals {
+    /// The limb all of them belong to, when their group needed several panels.
+    pub limb: Option<String>,
+    /// Signals, at most [`PER_PANEL`].
+    pub signals: Vec<Signal>,
+}
+
 /// `signals` grouped into panels: one quantity, unit and group per panel, in the order
-/// of first appearance, at most [`PER_PANEL`] signals each.
-pub fn panels(signals: Vec<Signal>) -> Vec<Vec<Signal>> {
+/// of first appearance. A group of more than [`PER_PANEL`] signals is split between
+/// limbs (consecutive limbs share a panel while they fit; a limb too large for one is
+/// split evenly).
+pub fn panels(signals: Vec<Signal>) -> Vec<PanelSignals> {
     let mut groups: Vec<Vec<Signal>> = Vec::new();
     for s in signals {
         let same = |g: &Vec<Signal>| {
@@ -242,16 +265,43 @@ pub fn panels(signals: Vec<Signal>) -> Vec<Vec<Signal>> {
             None => groups.push(vec![s]),
         }
     }
-    groups
-        .into_iter()
-        .flat_map(|g| {
-            let n = g.len().div_ceil(PER_PANEL);
-            let per = g.len().div_ceil(n.max(1));
-            g.chunks(per.max(1))
-                .map(<[Signal]>::to_vec)
-                .collect::<Vec<_>>()
-        })
-        .collect()
+    let mut out = Vec::new();
+    for g in groups {
+        if g.len() <= PER_PANEL {
+            out.push(PanelSignals {
+                limb: None,
+                signals: g,
+            });
+            continue;
+        }
+        // Runs of one limb, each cut evenly into pieces that fit.
+        let mut runs: Vec<Vec<Signal>> = Vec::new();
+        for s in g {
+            match runs.last_mut() {
+                Some(r) if r[0].limb == s.limb => r.push(s),
+                _ => runs.push(vec![s]),
+            }
+        }
+        let mut pieces: Vec<Vec<Signal>> = Vec::new();
+        for r in runs {
+            let per = r.len().div_ceil(r.len().div_ceil(PER_PANEL));
+            pieces.extend(r.chunks(per).map(<[Signal]>::to_vec));
+        }
+        // Consecutive pieces packed while they fit.
+        let mut packed: Vec<Vec<Signal>> = Vec::new();
+        for p in pieces {
+            match packed.last_mut() {
+                Some(last) if last.len() + p.len() <= PER_PANEL => last.extend(p),
+                _ => packed.push(p),
+            }
+        }
+        for signals in packed {
+            let limb =
+                Some(signals[0].limb.clone()).filter(|l| signals.iter().all(|s| &s.limb == l));
+            out.push(PanelSignals { limb, signals });
+        }
+    }
+    out
 }
 
 impl Signal {
@@ -308,13 +358,67 @@ impl Signal {
 
 #[cfg(test)]
 mod tests {
-    use super::limb;
+    use super::{limb, panels, Signal, Source, Unit, PER_PANEL};
 
     #[test]
     fn joints_of_a_limb_share_a_name() {
         assert_eq!(limb("left_arm_7"), "left_arm");
         assert_eq!(limb("torso_1"), "torso");
         assert_eq!(limb("joint2"), "joint");
+        assert_eq!(limb("wrist_1_joint"), "wrist__joint");
         assert_eq!(limb("elbow"), "elbow");
+    }
+
+    fn joints(names: &[&str]) -> Vec<Signal> {
+        names
+            .iter()
+            .enumerate()
+            .map(|(k, n)| Signal {
+                name: n.to_string(),
+                unit: Unit::Radian,
+                quantity: "joint error".into(),
+                shows: "q − q_d".into(),
+                group: "joints 0".into(),
+                limb: limb(n),
+                bound: None,
+                source: Source::Component(k + 1),
+            })
+            .collect()
+    }
+
+    fn names(p: &super::PanelSignals) -> Vec<&str> {
+        p.signals.iter().map(|s| s.name.as_str()).collect()
+    }
+
+    /// Up to seven joints share one panel whatever their names; more are split between
+    /// limbs (torso, left arm, right arm) and a long limb evenly.
+    #[test]
+    fn joint_panels_follow_limbs() {
+        let ur5 = [
+            "shoulder_pan_joint",
+            "shoulder_lift_joint",
+            "elbow_joint",
+            "wrist_1_joint",
+        ];
+        let p = panels(joints(&ur5));
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].limb, None);
+        let mut body: Vec<String> = (1..=3).map(|k| format!("torso_{k}")).collect();
+        for side in ["left", "right"] {
+            body.extend((1..=7).map(|k| format!("{side}_arm_{k}")));
+        }
+        let refs: Vec<&str> = body.iter().map(String::as_str).collect();
+        let p = panels(joints(&refs));
+        let limbs: Vec<Option<&str>> = p.iter().map(|q| q.limb.as_deref()).collect();
+        assert_eq!(limbs, [Some("torso"), Some("left_arm"), Some("right_arm")]);
+        assert_eq!(names(&p[0]), ["torso_1", "torso_2", "torso_3"]);
+        let long: Vec<String> = (1..=10).map(|k| format!("finger_{k}")).collect();
+        let refs: Vec<&str> = long.iter().map(String::as_str).collect();
+        let p = panels(joints(&refs));
+        assert_eq!(
+            p.iter().map(|q| q.signals.len()).collect::<Vec<_>>(),
+            [5, 5]
+        );
+        assert!(p.iter().all(|q| q.signals.len() <= PER_PANEL));
     }
 }
