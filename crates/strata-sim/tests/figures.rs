@@ -1,8 +1,8 @@
 //! The geometry and text of the figures, read back from their SVG files (short runs of
 //! the embedded paper scenarios): every curve lies inside the frame of its panel, every
 //! panel has a time axis label and a value axis label with a unit, its tick labels are
-//! distinct numbers, the last time tick fits in the figure, and no header text (legend,
-//! notes, captions) lies on a plot area.
+//! distinct numbers, the last time tick fits in the figure, no header text (legend,
+//! notes, captions) lies on a plot area, and no text uses combining accents.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -150,6 +150,12 @@ fn check_svg(path: &Path, panels: usize) -> Vec<String> {
         let anchor = e.attrs["text-anchor"].as_str();
         let rotated = e.attrs.contains_key("transform");
         assert!(!e.text.contains("0.000e"), "{name}: {:?}", e.text);
+        // Combining accents (x̂) are placed apart from their letter by the PNG rasteriser.
+        assert!(
+            !e.text.chars().any(|c| ('\u{300}'..='\u{36f}').contains(&c)),
+            "{name}: combining character in {:?}",
+            e.text
+        );
         if is_number(&e.text) && anchor == "end" {
             y_ticks[right_of(p).unwrap()].push((p.1, e.text.clone()));
         } else if is_number(&e.text) && anchor == "middle" {

@@ -36,8 +36,8 @@ pub const FIGURES: [Figure; 5] = [
         drawn: FigureKind::Errors,
         file: "errors",
         title: "task errors",
-        caption: "task errors per level in their units (positions in m, orientations and \
-                  revolute joints in rad), the controllers overlaid.",
+        caption: "task errors per level in their units (positions and prismatic joints in m, \
+                  orientations and revolute joints in rad), the controllers overlaid.",
         paper: (PaperChecks::Simulation, 5),
     },
     Figure {
