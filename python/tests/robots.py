@@ -29,3 +29,34 @@ def panda_hierarchy() -> sc.Hierarchy:
                  damping_ratio=0.7, drift_gain=5.0,
                  tank=sc.Tank(max=1.0, min=0.05, initial=0.5), name="posture"),
     ], global_tank=sc.Tank(max=3.0, min=0.15, initial=1.5))
+
+
+ICUB_URDF = os.path.join(ROOT, "robots", "third_party", "icub", "icub.urdf")
+# Legs and neck locked at 0: the 17-DOF torso and arms of the paper's experiment.
+ICUB_LOCKED = ([f"{s}_{j}" for s in ("l", "r")
+                for j in ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch",
+                          "ankle_roll")]
+               + ["neck_pitch", "neck_roll", "neck_yaw"])
+
+
+def icub17() -> sc.Robot:
+    return sc.Robot.from_urdf(ICUB_URDF, locks={j: 0.0 for j in ICUB_LOCKED})
+
+
+def icub_q0(robot: sc.Robot) -> np.ndarray:
+    """A bent-arm configuration away from singularities (as the Rust benchmarks')."""
+    q = np.zeros(robot.nv)
+    for name, v in (("l_shoulder_pitch", -0.5), ("r_shoulder_pitch", -0.5),
+                    ("l_shoulder_roll", 0.5), ("r_shoulder_roll", 0.5),
+                    ("l_elbow", 1.0), ("r_elbow", 1.0), ("torso_pitch", 0.1)):
+        q[robot.joint_index(name)] = v
+    return q
+
+
+def icub_hierarchy(robot: sc.Robot) -> sc.Hierarchy:
+    """The paper's experiment (Section V-B) on the iCub upper body, as the Rust benchmarks
+    build it with `presets::experiment_levels`."""
+    q0 = icub_q0(robot)
+    return sc.Hierarchy.paper_experiment(
+        robot, ["l_hand", "r_hand"], ["torso_yaw", "torso_roll", "torso_pitch"],
+        [150.0, 400.0, 400.0], 50.0, q0, q0 + 0.3)

@@ -1,7 +1,8 @@
 """`Controller.step` from Python equals the Rust controller on the same inputs, bit for
-bit: the hierarchy built in Python (the paper's preset, and a Panda hierarchy) against
-the one built in Rust by `crates/strata-control/examples/step_reference.rs`
-(`presets::paper_simulation_levels`, and the same Panda levels written in Rust), stepped
+bit: the hierarchies built in Python (the paper's two presets, on the planar robot and the
+iCub upper body, and a Panda hierarchy) against the ones built in Rust by
+`crates/strata-control/examples/step_reference.rs` (`presets::paper_simulation_levels`,
+`presets::experiment_levels`, and the same Panda levels written in Rust), stepped
 on the same sequence of states. τ, the storage and the tank energy after every step are
 compared as IEEE-754 bit patterns."""
 import os
@@ -13,7 +14,7 @@ import pytest
 
 import strata_control as sc
 from conftest import ROOT, record
-from robots import PANDA_READY, panda, panda_hierarchy
+from robots import PANDA_READY, icub17, icub_hierarchy, icub_q0, panda, panda_hierarchy
 
 STEPS = 600
 
@@ -40,7 +41,7 @@ def reference_binary():
 def trajectory(q0: np.ndarray, steps: int, h: float = 1e-3):
     """A smooth trajectory around q0: q = q0 + a sin(ω t + φ), per joint."""
     n = len(q0)
-    a = 0.25 + 0.05 * np.arange(n)
+    a = 0.1 + 0.075 * (np.arange(n) % 3)
     w = 2.0 + 0.7 * np.arange(n)
     phi = 0.3 * np.arange(n)
     t = h * np.arange(steps)[:, None]
@@ -59,17 +60,20 @@ def run_rust(binary, robot, law, q, qd):
 
 
 CASES = {
-    "planar6": (sc.Robot.planar6, sc.Hierarchy.paper_simulation, sc.PLANAR6_Q0),
-    "panda": (panda, panda_hierarchy, PANDA_READY),
+    "planar6": (sc.Robot.planar6, lambda r: sc.Hierarchy.paper_simulation(),
+                lambda r: sc.PLANAR6_Q0),
+    "panda": (panda, lambda r: panda_hierarchy(), lambda r: PANDA_READY),
+    "icub17": (icub17, icub_hierarchy, icub_q0),
 }
 
 
 @pytest.mark.parametrize("law", ["classical", "local", "global"])
 @pytest.mark.parametrize("robot_name", list(CASES))
 def test_step_equals_rust(reference_binary, robot_name, law):
-    make_robot, make_hierarchy, q0 = CASES[robot_name]
-    q, qd = trajectory(np.asarray(q0), STEPS)
-    ctrl = sc.Controller(make_robot(), make_hierarchy(), law=law)
+    make_robot, make_hierarchy, make_q0 = CASES[robot_name]
+    robot = make_robot()
+    q, qd = trajectory(np.asarray(make_q0(robot)), STEPS)
+    ctrl = sc.Controller(robot, make_hierarchy(robot), law=law)
     rows = []
     for qk, qdk in zip(q, qd):
         tau = ctrl.step(qk, qdk)

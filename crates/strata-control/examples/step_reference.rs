@@ -4,14 +4,19 @@
 //!
 //! ```text
 //! step_reference ROBOT LAW < states
+//! step_reference ROBOT LAW --time STEPS
 //! ```
 //!
-//! `ROBOT`: `planar6` (the paper's hierarchy, [`presets::paper_simulation_levels`]) or
+//! `ROBOT`: `planar6` (the paper's hierarchy, [`presets::paper_simulation_levels`]),
 //! `panda` (`robots/third_party/panda/panda.urdf`, fingers locked: hand pose, elbow
-//! height, posture — the hierarchy the test builds in Python); `LAW`: `classical`,
-//! `local` or `global`. Each input line is `q` then `q̇` (2n numbers); each output line
-//! is τ after one `step`, then the controller's storage and tank energy after it, as the
-//! hexadecimal bits of each `f64`.
+//! height, posture — the hierarchy the test builds in Python) or `icub17` (the
+//! experiment's hierarchy, [`presets::experiment_levels`], as in the benchmarks); `LAW`:
+//! `classical`, `local` or `global`. Each input line is `q` then `q̇` (2n numbers); each
+//! output line is τ after one `step`, then the controller's storage and tank energy after
+//! it, as the hexadecimal bits of each `f64`. With `--time`, the controller steps along the
+//! benchmarks' moving path from the robot's initial configuration instead
+//! (`python/bench/step_speed.py` times the Python call on the same path) and the mean
+//! time per step is printed in µs.
 
 use nalgebra::{DMatrix, DVector};
 use std::io::{BufRead, Write};
@@ -20,6 +25,12 @@ use strata_control::{
     FramePosition, JointCombination, LevelSpec, Stiffness, TankParams, TaskSpec,
 };
 use strata_dynamics::{builtin, Model};
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+/// The Panda's "ready" configuration (the Python tests' `PANDA_READY`).
+const PANDA_READY: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 
 fn tank(initial: f64, max: f64, min: f64) -> Option<TankParams> {
     Some(TankParams { initial, max, min })
@@ -77,8 +88,10 @@ fn panda_levels(model: &Model) -> Vec<LevelSpec> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    if args.len() != 3 {
-        eprintln!("usage: step_reference planar6|panda classical|local|global < states");
+    if args.len() != 3 && !(args.len() == 5 && args[3] == "--time") {
+        eprintln!(
+            "usage: step_reference planar6|panda|icub17 classical|local|global [--time STEPS] < states"
+        );
         std::process::exit(2);
     }
     let kind = match args[2].as_str() {
@@ -87,11 +100,28 @@ fn main() {
         "global" => ControllerKind::GlobalTank,
         other => panic!("unknown law {other}"),
     };
-    let (model, mut levels, global) = match args[1].as_str() {
+    let (model, mut levels, global, q0) = match args[1].as_str() {
         "planar6" => {
             let model = builtin::paper_planar6();
             let levels = presets::paper_simulation_levels(&model).unwrap();
-            (model, levels, presets::paper_simulation_global_tank())
+            let q0 = DVector::from_column_slice(&builtin::PAPER_PLANAR6_Q0);
+            (model, levels, presets::paper_simulation_global_tank(), q0)
+        }
+        "icub17" => {
+            let model = common::icub17();
+            let q0 = common::icub_q0(&model);
+            let qref = q0.map(|x| x + 0.3);
+            let levels = presets::experiment_levels(
+                &model,
+                ["l_hand", "r_hand"],
+                &["torso_yaw", "torso_roll", "torso_pitch"],
+                &[150.0, 400.0, 400.0],
+                50.0,
+                &q0,
+                &qref,
+            )
+            .unwrap();
+            (model, levels, presets::experiment_global_tank(), q0)
         }
         "panda" => {
             let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
@@ -107,7 +137,7 @@ fn main() {
                 max: 3.0,
                 min: 0.15,
             };
-            (model, levels, global)
+            (model, levels, global, DVector::from_column_slice(&PANDA_READY))
         }
         other => panic!("unknown robot {other}"),
     };
@@ -122,6 +152,17 @@ fn main() {
         config.global_tank = Some(global);
     }
     let mut ctrl = Controller::new(model, config).unwrap();
+    if let Some(steps) = args.get(4) {
+        let steps: usize = steps.parse().expect("STEPS");
+        let states = common::moving_states(&q0, 1000);
+        let t0 = std::time::Instant::now();
+        for k in 0..steps {
+            let (q, qd) = &states[k % states.len()];
+            std::hint::black_box(ctrl.step(std::hint::black_box(q), qd).unwrap());
+        }
+        println!("{:.4}", t0.elapsed().as_secs_f64() / steps as f64 * 1e6);
+        return;
+    }
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     for line in std::io::stdin().lock().lines() {
