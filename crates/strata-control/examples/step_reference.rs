@@ -137,7 +137,12 @@ fn main() {
                 max: 3.0,
                 min: 0.15,
             };
-            (model, levels, global, DVector::from_column_slice(&PANDA_READY))
+            (
+                model,
+                levels,
+                global,
+                DVector::from_column_slice(&PANDA_READY),
+            )
         }
         other => panic!("unknown robot {other}"),
     };
