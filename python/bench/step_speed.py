@@ -3,6 +3,10 @@
 
     python python/bench/step_speed.py [--rounds 3] [--steps 20000] [--reference PATH]
 
+The Python call overhead is measured in one process: the same compiled step looped inside
+Rust (`Controller._time_steps`) against `ctrl.step(q, qd)` called from a Python loop, in
+alternating rounds; the out-of-process figure is the `step_reference` binary.
+
 Robots: the Panda (fingers locked) with the hand pose / elbow / posture hierarchy of the
 tests, and the iCub torso and arms (17 DOF) with the experiment's hierarchy; the local
 tank law at 1 kHz; the controller steps along the Rust benchmarks' moving path
@@ -84,21 +88,31 @@ def main():
     binary = reference_binary(args.reference)
     cases = [("panda", "panda", panda, lambda r: panda_hierarchy(), lambda r: PANDA_READY),
              ("icub17", "icub17", icub17, icub_hierarchy, icub_q0)]
-    print(f"{'robot':8s} {'Rust step':>10s} {'Python step':>12s} {'overhead':>9s} "
-          f"{'pin computeAllTerms':>20s}   (µs per call, median of {args.rounds} rounds)")
+    print(f"{'robot':8s} {'Rust binary':>11s} {'Rust in-process':>15s} {'Python step':>12s} "
+          f"{'overhead':>9s} {'pin computeAllTerms':>20s}   (µs per call, median of "
+          f"{args.rounds} rounds)")
     for name, pin_name, make_robot, make_h, make_q0 in cases:
         robot = make_robot()
         states = moving_states(np.asarray(make_q0(robot), dtype=float))
-        rust, py, pn = [], [], []
+        qs = np.array([q for q, _ in states])
+        qds = np.array([qd for _, qd in states])
+        rust, inproc, py, over, pn = [], [], [], [], []
         for _ in range(args.rounds):
             out = subprocess.run([binary, name, "local", "--time", str(args.steps)],
                                  check=True, capture_output=True, text=True).stdout
             rust.append(float(out))
-            ctrl = sc.Controller(robot, make_h(robot), law="local")
-            py.append(time_python(ctrl, states, args.steps))
+            # Alternating batches of 1000 steps (one period of the path), so that both see
+            # the same minute of this machine.
+            c_rust = sc.Controller(robot, make_h(robot), law="local")
+            c_py = sc.Controller(robot, make_h(robot), law="local")
+            pairs = [(c_rust._time_steps(qs, qds, 1000), time_python(c_py, states, 1000))
+                     for _ in range(max(1, args.steps // 1000))]
+            inproc.append(statistics.median(a for a, _ in pairs))
+            py.append(statistics.median(b for _, b in pairs))
+            over.append(statistics.median(b - a for a, b in pairs))
             pn.append(time_pin(pin_name, states, args.steps))
-        r, p, q = (statistics.median(x) for x in (rust, py, pn))
-        print(f"{name:8s} {r:10.2f} {p:12.2f} {p - r:9.2f} {q:20.2f}")
+        r, i, p, o, q = (statistics.median(x) for x in (rust, inproc, py, over, pn))
+        print(f"{name:8s} {r:11.2f} {i:15.2f} {p:12.2f} {o:9.2f} {q:20.2f}")
 
 
 if __name__ == "__main__":

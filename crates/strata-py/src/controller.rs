@@ -238,6 +238,35 @@ impl Controller {
         self.lock().advance();
     }
 
+    /// Benchmark aid (`python/bench/step_speed.py`): `steps` calls of the Rust step along
+    /// the rows of `q` and `qd` (cycled), inside Rust, with no Python call in between;
+    /// returns the mean time per step in µs. The controller state advances as with `step`.
+    fn _time_steps(
+        &mut self,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        steps: usize,
+    ) -> PyResult<f64> {
+        let (qm, qdm) = (
+            crate::arrays::read_matrix(q, "q")?,
+            crate::arrays::read_matrix(qd, "qd")?,
+        );
+        let n = self.q.len();
+        if qm.ncols() != n || qdm.shape() != qm.shape() || qm.nrows() == 0 {
+            return Err(strata(format!("q, qd: expected two m × {n} arrays")));
+        }
+        let rows: Vec<(DVector<f64>, DVector<f64>)> = (0..qm.nrows())
+            .map(|i| (qm.row(i).transpose(), qdm.row(i).transpose()))
+            .collect();
+        let mut c = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let t0 = std::time::Instant::now();
+        for k in 0..steps {
+            let (q, qd) = &rows[k % rows.len()];
+            std::hint::black_box(c.step(std::hint::black_box(q), qd).map_err(err)?);
+        }
+        Ok(t0.elapsed().as_secs_f64() / steps.max(1) as f64 * 1e6)
+    }
+
     /// The energy report of the last evaluation.
     fn report(&self, py: Python<'_>) -> PyResult<EnergyReport> {
         EnergyReport::from(py, &self.lock())
