@@ -33,6 +33,7 @@ for ax, law in zip(axes, ["classical", "local", "global"]):
     ax.grid(alpha=0.3)
 axes[0].set_ylabel("level energy S_i (J)")
 axes[0].set_yscale("log")
+axes[0].set_ylim(1e-12, 20.0)
 axes[-1].legend(fontsize=8)
 fig.tight_layout()
 out = sys.argv[1] if len(sys.argv) > 1 else "paper_level_energies.png"

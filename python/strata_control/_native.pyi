@@ -176,6 +176,10 @@ class Controller:
     def report(self) -> EnergyReport:
         """The energy report of the last evaluation."""
 
+    def _time_steps(self, q: ArrayLike, qd: ArrayLike, steps: int) -> float:
+        """Benchmark aid: ``steps`` Rust steps along the rows of ``q``, ``qd`` (m × n,
+        cycled) with no Python call in between; the mean µs per step."""
+
     def reset(self) -> None:
         """Forgets x̂, refills the tanks, clears the port's books."""
 
