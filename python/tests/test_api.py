@@ -131,3 +131,21 @@ def test_simulate_releases_the_gil():
     during = [x for x in ticks if start < x < start + elapsed]
     # The other thread ran all along (about one tick per ms), not only after the run.
     assert elapsed > 0.05 and len(during) > 0.3 * elapsed / 0.0011
+
+
+def test_tanks_argument():
+    robot, h = sc.Robot.planar6(), sc.Hierarchy.paper_simulation()
+    tanks = [None] + [sc.Tank(max=2.0, min=0.1, initial=1.0 + i) for i in range(4)]
+    with pytest.raises(sc.StrataError, match=r"^invalid parameter: level 4 \(q1\) tank: .*\(got E_init 3, E_max 2, E_min 0.1\)$"):
+        sc.Controller(robot, h, law="local", tanks=tanks)   # E_init above E_max
+    tanks = [None] + [sc.Tank(max=2.0, min=0.1, initial=0.5 + 0.25 * i) for i in range(4)]
+    local = sc.Controller(robot, h, law="local", tanks=tanks)
+    local.sample(sc.PLANAR6_Q0, np.zeros(6))
+    assert list(local.report().tank) == [0.0, 0.5, 0.75, 1.0, 1.25]
+    glob = sc.Controller(robot, h, law="global", tanks=sc.Tank(max=3.0, min=0.2, initial=2.5))
+    glob.sample(sc.PLANAR6_Q0, np.zeros(6))
+    assert glob.report().global_tank["energy"] == 2.5
+    with pytest.raises(sc.StrataError, match=r"^tanks: expected one entry per level \(5\), got 2$"):
+        sc.Controller(robot, h, law="local", tanks=[None, None])
+    with pytest.raises(sc.StrataError, match=r"^tanks: the classical law has no tanks$"):
+        sc.Controller(robot, h, law="classical", tanks=[None] * 5)
