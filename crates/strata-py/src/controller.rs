@@ -172,7 +172,7 @@ impl Controller {
         let n = model.nv();
         let q0 = q0.map(|q| read_vector(q, "q0", n)).transpose()?;
         let spec = hierarchy_spec(hierarchy)?;
-        let levels = spec::levels(&model, &spec, q0.as_ref(), true)?;
+        let levels = spec::levels(&model, &spec, q0.as_ref())?;
         let level_tanks: Vec<Option<TankParams>> = levels.iter().map(|l| l.tank).collect();
         let mut config = ControllerConfig::new(kind, levels);
         config.clutch = parse_clutch(clutch, clutch_band)?;

@@ -259,12 +259,11 @@ fn task_spec(
 }
 
 /// The levels of a hierarchy description; tasks without a target take their value at
-/// `q0`. Local tanks are kept only for the local-tank law (`keep_tanks`).
+/// `q0`.
 pub fn levels(
     model: &Model,
     spec: &Bound<'_, PyAny>,
     q0: Option<&DVector<f64>>,
-    keep_tanks: bool,
 ) -> PyResult<Vec<LevelSpec>> {
     let data = match q0 {
         Some(q) => {
@@ -311,7 +310,7 @@ pub fn levels(
             damping: damping(d, &format!("{at} damping"), dim)?,
             tasks,
             drift_gain,
-            tank: tank.filter(|_| keep_tanks),
+            tank,
         });
     }
     Ok(out)
