@@ -112,7 +112,7 @@ def test_simulate_log_and_summary():
 
 
 def test_simulate_releases_the_gil():
-    s = sc.Scenario.from_toml(SMALL.replace("duration = 0.4", "duration = 2.0"))
+    s = sc.Scenario.from_toml(SMALL.replace("duration = 0.4", "duration = 10.0"))
     done = threading.Event()
     ticks = []
 
