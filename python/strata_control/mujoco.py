@@ -112,11 +112,19 @@ def _lock_joint(joint: ET.Element, value: float) -> None:
             joint.remove(el)
 
 
-def urdf_for_mujoco(urdf: str | PathLike[str], locks: Mapping[str, float] | None = None) -> str:
+def urdf_for_mujoco(urdf: str | PathLike[str], locks: Mapping[str, float] | None = None,
+                    inertia_floor: float = 0.0) -> str:
     """The URDF text MuJoCo compiles: geometry removed, locked joints fixed at their
     positions (with the followers of locked mimic sources), a `<mujoco><compiler>` element
     that keeps the inertias as written and every link as a body. Raises `AgreementError`
-    for an unknown or non-movable locked joint, or a mimic joint left free."""
+    for an unknown or non-movable locked joint, or a mimic joint left free.
+
+    ``inertia_floor`` (default 0: the inertias exactly as written): MuJoCo rejects a
+    moving body whose mass or rotational inertia is below 1e-15 (point masses, massless
+    links) and an inertia tensor that is not positive definite (tensors of rounding noise,
+    ~1e-20). With a floor > 0, tensors whose entries are all below it become zero and
+    every body's mass and principal inertias are raised to at least the floor (MuJoCo's
+    `boundmass`, `boundinertia`); the start-up check measures what that changes."""
     root = ET.parse(urdf).getroot()
     joints = {j.get("name"): j for j in root.findall("joint")}
     locks = dict(locks or {})
@@ -141,11 +149,18 @@ def urdf_for_mujoco(urdf: str | PathLike[str], locks: Mapping[str, float] | None
         for tag in ("visual", "collision"):
             for el in link.findall(tag):
                 link.remove(el)
+    bounds = {}
+    if inertia_floor > 0.0:
+        for inertia in root.findall("link/inertial/inertia"):
+            if all(abs(float(v)) < inertia_floor for v in inertia.attrib.values()):
+                for key in inertia.attrib:
+                    inertia.set(key, "0")
+        bounds = {"boundmass": repr(inertia_floor), "boundinertia": repr(inertia_floor)}
     for el in root.findall("mujoco"):
         root.remove(el)
     mj = ET.SubElement(root, "mujoco")
     ET.SubElement(mj, "compiler", inertiafromgeom="false", balanceinertia="false",
-                  discardvisual="true", fusestatic="false", angle="radian")
+                  discardvisual="true", fusestatic="false", angle="radian", **bounds)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -160,18 +175,19 @@ def _urdf_efforts(urdf_text: str) -> dict[str, float]:
 
 def mjcf_spec(robot: Robot, urdf: str | PathLike[str], locks: Mapping[str, float] | None = None,
               *, timestep: float = 1e-3, integrator: str = "implicitfast",
-              effort_limits: bool = False,
+              effort_limits: bool = False, inertia_floor: float = 0.0,
               edit: Callable[[Any], None] | None = None) -> Any:
     """A `mujoco.MjSpec` of ``urdf`` for the Strata ``robot`` (built from the same file
     and ``locks``): see the module's docstring. ``integrator``: one of `INTEGRATORS`.
-    ``effort_limits``: clamp each motor at the URDF's `effort`. ``edit(spec)``: called
+    ``effort_limits``: clamp each motor at the URDF's `effort`. ``inertia_floor``: see
+    `urdf_for_mujoco`. ``edit(spec)``: called
     before the actuators are added, e.g. to add a table (geoms, contact)."""
     mujoco = _mujoco()
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator {integrator!r}: expected one of {INTEGRATORS}")
     if not timestep > 0.0:
         raise ValueError(f"timestep {timestep!r}: must be positive")
-    text = urdf_for_mujoco(urdf, locks)
+    text = urdf_for_mujoco(urdf, locks, inertia_floor)
     spec = mujoco.MjSpec.from_string(text)
     spec.option.timestep = timestep
     spec.option.integrator = {
@@ -240,14 +256,24 @@ class MujocoPlant:
     def __init__(self, robot: Robot, urdf: str | PathLike[str],
                  locks: Mapping[str, float] | None = None, *, timestep: float = 1e-3,
                  integrator: str = "implicitfast", effort_limits: bool = False,
-                 edit: Callable[[Any], None] | None = None, check_states: int = 20,
+                 inertia_floor: float = 0.0, edit: Callable[[Any], None] | None = None,
+                 check_states: int = 20,
                  tol: float = 1e-9, seed: int = 0) -> None:
         mujoco = _mujoco()
         self.mujoco = mujoco
         self.robot = robot
         self.spec = mjcf_spec(robot, urdf, locks, timestep=timestep, integrator=integrator,
-                              effort_limits=effort_limits, edit=edit)
-        self.model = self.spec.compile()
+                              effort_limits=effort_limits, inertia_floor=inertia_floor,
+                              edit=edit)
+        try:
+            self.model = self.spec.compile()
+        except ValueError as exc:
+            hint = ""
+            if "mjMINVAL" in str(exc) or "positive eigenvalues" in str(exc):
+                hint = (" (a point mass, a massless moving link or an inertia tensor of "
+                        "rounding noise: pass inertia_floor=1e-12 to bound them; the "
+                        "start-up check then measures the change)")
+            raise AgreementError(f"MuJoCo cannot compile {urdf}: {exc}{hint}") from exc
         self.data = mujoco.MjData(self.model)
         self._map_joints()
         self.agreement = self.check_agreement(check_states, tol, seed) if check_states else None
