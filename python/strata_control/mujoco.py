@@ -388,12 +388,17 @@ class MujocoPlant:
 
 
 def run_closed_loop(plant: MujocoPlant, controller: Any, q0: np.ndarray, qd0: np.ndarray,
-                    steps: int, callback: Callable[[int, MujocoPlant, np.ndarray], None]
-                    | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Runs ``controller`` (a `Controller`) at the plant's rate, its torque held over each
-    MuJoCo step (zero-order hold). Returns q and τ at every step (steps + 1 rows of q:
-    the initial state first; ``steps`` rows of τ). ``callback(k, plant, tau)`` is called
-    after the torque of step k is computed, before the plant steps."""
+                    steps: int, hold: int = 1,
+                    callback: Callable[[int, MujocoPlant, np.ndarray], None] | None = None,
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Runs ``controller`` (a `Controller`) on the plant: one control step every ``hold``
+    MuJoCo steps, its torque held in between (zero-order hold; the controller's period
+    should be ``hold`` timesteps). ``steps``: control steps. Returns q at every control
+    step (steps + 1 rows, the initial state first) and τ (steps rows).
+    ``callback(k, plant, tau)`` is called after the torque of step k is computed, before
+    the plant moves."""
+    if hold < 1:
+        raise ValueError(f"hold {hold!r}: must be at least 1")
     plant.set_state(np.asarray(q0, dtype=float), np.asarray(qd0, dtype=float))
     qs = np.empty((steps + 1, plant.robot.nv))
     taus = np.empty((steps, plant.robot.nv))
@@ -403,6 +408,7 @@ def run_closed_loop(plant: MujocoPlant, controller: Any, q0: np.ndarray, qd0: np
         taus[k] = tau
         if callback is not None:
             callback(k, plant, tau)
-        plant.step(tau)
+        for _ in range(hold):
+            plant.step(tau)
         qs[k + 1] = plant.q
     return qs, taus
