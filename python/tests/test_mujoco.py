@@ -1,0 +1,221 @@
+"""MuJoCo as the plant (`strata_control.mujoco`; skipped without the `mujoco` package).
+
+1. The start-up agreement check on every robot in robots/: Strata's M, g, C q̇ and link
+   placements against MuJoCo's at random states, to 1e-9 relative. Robots MuJoCo cannot
+   load as written are listed with MuJoCo's reason and then loaded with the smallest
+   change that makes them loadable (`inertia_floor`), whose effect the check measures.
+2. Closed loop without contact: the controller at 1 kHz on MuJoCo against Strata's own
+   `simulate` (sampled mode, the same controller, torque held, one RK4 step per period)
+   over 5 s, for the paper's planar robot (five levels) and the Panda (three levels).
+   MuJoCo's RK4 is the same integration: the trajectories agree to round-off and the
+   inertia floor. MuJoCo's semi-implicit Euler is first order: its difference is the
+   integrator's, and halving its step (controller unchanged, torque held over two
+   steps) halves it.
+"""
+import os
+
+import numpy as np
+import pytest
+
+import strata_control as sc
+from conftest import record
+from robots import ICUB_LOCKED, PANDA_READY, ROOT
+
+mujoco = pytest.importorskip(
+    "mujoco", reason="MuJoCo as the plant needs the optional `mujoco` package "
+                     "(pip install mujoco)")
+from strata_control.mujoco import AgreementError, MujocoPlant, run_closed_loop  # noqa: E402
+
+TOL = 1e-9
+FLOOR = 1e-12  # kg, kg·m²: what makes point masses and massless links loadable
+
+# (name, URDF, locks, gravity, why MuJoCo cannot load it exactly as written)
+ROBOTS = [
+    ("planar6", "robots/planar6/planar6.urdf", {}, [0.0, -9.81, 0.0], "point masses"),
+    ("ur5", "robots/third_party/ur5/ur5_robot.urdf", {}, None, None),
+    ("panda", "robots/third_party/panda/panda.urdf", {"panda_finger_joint1": 0.0}, None,
+     None),
+    ("icub17", "robots/third_party/icub/icub.urdf", {j: 0.0 for j in ICUB_LOCKED}, None,
+     "rounding-noise tensors"),
+    ("icub32", "robots/third_party/icub/icub.urdf", {}, None, "rounding-noise tensors"),
+    ("talos_arm", "robots/third_party/talos_left_arm/talos_left_arm.urdf",
+     {"gripper_left_joint": 0.0}, None, None),
+    ("tree8", "robots/tree8/tree8.urdf", {"lockme": 0.3}, [1.2, -2.0, -9.5],
+     "massless link"),
+    ("upper_body17", "robots/upper_body17/upper_body17.urdf", {}, None, None),
+]
+# Mimic joints left free: MuJoCo has only soft equality constraints, not Strata's exact
+# reduction; the plant refuses them (lock the source instead).
+MIMIC = [("panda_mimic", "robots/third_party/panda/panda.urdf", "panda_finger_joint1"),
+         ("mimic6", "robots/mimic6/mimic6.urdf", "j2")]
+
+
+def test_every_robot_in_robots_is_covered():
+    files = {os.path.relpath(os.path.join(d, f), ROOT)
+             for d, _, fs in os.walk(os.path.join(ROOT, "robots")) for f in fs
+             if f.endswith(".urdf")}
+    assert files == {u for _, u, *_ in ROBOTS} | {u for _, u, _ in MIMIC}
+
+
+@pytest.mark.parametrize("name,urdf,locks,gravity,reason", ROBOTS, ids=[r[0] for r in ROBOTS])
+def test_agreement(name, urdf, locks, gravity, reason):
+    path = os.path.join(ROOT, urdf)
+    robot = sc.Robot.from_urdf(path, locks=locks, gravity=gravity)
+    floor = 0.0
+    if reason is not None:
+        with pytest.raises(AgreementError, match="inertia_floor"):
+            MujocoPlant(robot, path, locks)
+        floor = FLOOR
+    plant = MujocoPlant(robot, path, locks, inertia_floor=floor, check_states=30, tol=TOL)
+    a = plant.agreement
+    record(f"mujoco agreement {name:12s}",
+           f"{robot.nv:2d} DOF, {len(a.frames):2d} frames, 30 states: M {a.mass_matrix:.1e} "
+           f"g {a.gravity:.1e} Cq̇ {a.coriolis:.1e} pos {a.position:.1e} rot {a.rotation:.1e}"
+           + (f" (inertia floor {floor:g}: {reason})" if floor else " (exact)"))
+    assert a.worst <= TOL
+    assert len(a.frames) >= robot.nv
+    if not floor:  # the URDF as written: agreement to round-off
+        assert a.worst <= 1e-12
+
+
+@pytest.mark.parametrize("name,urdf,source", MIMIC, ids=[m[0] for m in MIMIC])
+def test_free_mimic_joints_are_refused(name, urdf, source):
+    path = os.path.join(ROOT, urdf)
+    with pytest.raises(AgreementError, match=f"lock '{source}'"):
+        MujocoPlant(sc.Robot.from_urdf(path), path)
+
+
+def test_wrong_model_is_caught():
+    """A plant that is not the controller's model fails the check: gravity 9.80 instead
+    of 9.81, and a Panda link 1 % heavier."""
+    path = os.path.join(ROOT, "robots/third_party/panda/panda.urdf")
+    locks = {"panda_finger_joint1": 0.0}
+    robot = sc.Robot.from_urdf(path, locks=locks)
+    plant = MujocoPlant(robot, path, locks, check_states=0)
+    plant.model.opt.gravity[:] = [0.0, 0.0, -9.80]
+    with pytest.raises(AgreementError, match="disagree on gravity"):
+        plant.check_agreement(3)
+    plant = MujocoPlant(robot, path, locks, check_states=0)
+    plant.model.body("panda_link3").mass[0] *= 1.01
+    with pytest.raises(AgreementError, match="disagree on mass matrix"):
+        plant.check_agreement(3)
+
+
+# --------------------------------------------------------------------------- closed loop
+
+DURATION = 5.0
+PERIOD = 1e-3
+
+
+def paper_sim() -> tuple[sc.Scenario, str, float]:
+    with open(os.path.join(ROOT, "crates/strata-sim/scenarios/paper-sim.toml")) as f:
+        text = f.read()
+    for old, new in (("duration = 10.0", f"duration = {DURATION}"),
+                     ('mode = "continuous"', 'mode = "sampled"'),
+                     ("substeps = 1", "substeps = 1\nlog_every = 1")):
+        assert old in text
+        text = text.replace(old, new)
+    return sc.Scenario.from_toml(text, origin="paper-sim (5 s, sampled)"), \
+        os.path.join(ROOT, "robots/planar6/planar6.urdf"), FLOOR
+
+
+PANDA_TOML = f"""
+name = "panda-3-levels"
+duration = {DURATION}
+mode = "sampled"
+controllers = ["classical", "local", "global"]
+[robot]
+urdf = "robots/third_party/panda/panda.urdf"
+locks = {{ panda_finger_joint1 = 0.0 }}
+[initial]
+q = {PANDA_READY.tolist()}
+[rates]
+control = 1000.0
+substeps = 1
+log_every = 1
+[global_tank]
+initial = 1.5
+max = 3.0
+min = 0.15
+[[levels]]
+name = "hand"
+damping = {{ ratio = 0.7 }}
+[[levels.tasks]]
+kind = "pose"
+frame = "panda_hand"
+stiffness = [400.0, 300.0, 500.0]
+rotational_stiffness = 20.0
+target = [0.45, 0.1, 0.45]
+target_rotation = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
+[[levels]]
+name = "elbow"
+damping = [[10.0]]
+drift_gain = 5.0
+tank = {{ initial = 1.0, max = 2.0, min = 0.1 }}
+[[levels.tasks]]
+kind = "position"
+frame = "panda_link4"
+axes = ["z"]
+stiffness = 100.0
+target = [0.55]
+[[levels]]
+name = "posture"
+damping = {{ ratio = 0.7 }}
+drift_gain = 5.0
+tank = {{ initial = 0.5, max = 1.0, min = 0.05 }}
+[[levels.tasks]]
+kind = "joints"
+joints = "all"
+stiffness = 10.0
+target = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]
+"""
+
+
+def panda3() -> tuple[sc.Scenario, str, float]:
+    """The hierarchy of `robots.panda_hierarchy` as a scenario file."""
+    return sc.Scenario.from_toml(PANDA_TOML, base=ROOT, origin="panda-3-levels"), \
+        os.path.join(ROOT, "robots/third_party/panda/panda.urdf"), 0.0
+
+
+SCENARIOS = {"planar6": paper_sim, "panda": panda3}
+LOCKS = {"planar6": {}, "panda": {"panda_finger_joint1": 0.0}}
+
+
+def strata_reference(scen, law):
+    res = sc.simulate(scen, law)
+    n = scen.robot.nv
+    assert res["t"].shape == (int(round(DURATION / PERIOD)) + 1,)
+    return np.column_stack([res[f"q_{i + 1}"] for i in range(n)])
+
+
+def mujoco_run(scen, urdf, floor, locks, law, integrator, hold=1):
+    plant = MujocoPlant(scen.robot, urdf, locks, timestep=PERIOD / hold,
+                        integrator=integrator, inertia_floor=floor)
+    ctrl = scen.controller(law)
+    assert ctrl.period == pytest.approx(PERIOD)
+    qs, _ = run_closed_loop(plant, ctrl, scen.q0, scen.qd0, int(round(DURATION / PERIOD)),
+                            hold=hold)
+    return qs
+
+
+@pytest.mark.parametrize("robot", ["planar6", "panda"])
+@pytest.mark.parametrize("law", ["classical", "local", "global"])
+def test_closed_loop_matches_strata_simulate(robot, law):
+    scen, urdf, floor = SCENARIOS[robot]()
+    ref = strata_reference(scen, law)
+    moved = float(np.max(np.abs(ref - ref[0])))
+    rk4 = float(np.max(np.abs(mujoco_run(scen, urdf, floor, LOCKS[robot], law, "rk4") - ref)))
+    euler = float(np.max(np.abs(
+        mujoco_run(scen, urdf, floor, LOCKS[robot], law, "euler") - ref)))
+    euler2 = float(np.max(np.abs(
+        mujoco_run(scen, urdf, floor, LOCKS[robot], law, "euler", hold=2) - ref)))
+    record(f"mujoco closed loop {robot:7s} {law:9s}",
+           f"5 s at 1 kHz, joints move up to {moved:.2f}; max |q_MuJoCo − q_Strata|: "
+           f"RK4 {rk4:.1e}, Euler 1 ms {euler:.1e}, Euler 0.5 ms {euler2:.1e} "
+           f"(ratio {euler / euler2:.2f})")
+    assert moved > 0.1
+    # Same integrator, same model: round-off (and the planar robot's inertia floor).
+    assert rk4 <= 1e-8
+    # Euler's difference is first order in its step: the integrator's, not the model's.
+    assert euler > 100 * rk4
+    assert 1.6 < euler / euler2 < 2.5
