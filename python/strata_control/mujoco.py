@@ -328,9 +328,9 @@ class MujocoPlant:
         self.mujoco.mj_step(self.model, self.data)
 
     def energy(self) -> tuple[float, float]:
-        """MuJoCo's (potential, kinetic) energy at the current state (mj_energyPos/Vel)."""
-        self.mujoco.mj_energyPos(self.model, self.data)
-        self.mujoco.mj_energyVel(self.model, self.data)
+        """MuJoCo's (potential, kinetic) energy at the current state (runs `mj_forward`;
+        after `step`, ``data.energy`` holds them at the state the step started from)."""
+        self.mujoco.mj_forward(self.model, self.data)
         return float(self.data.energy[0]), float(self.data.energy[1])
 
     # MuJoCo quantities in Strata's order ---------------------------------------------

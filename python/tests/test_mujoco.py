@@ -13,6 +13,7 @@
    steps) halves it.
 """
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -219,3 +220,44 @@ def test_closed_loop_matches_strata_simulate(robot, law):
     # Euler's difference is first order in its step: the integrator's, not the model's.
     assert euler > 100 * rk4
     assert 1.6 < euler / euler2 < 2.5
+
+
+# --------------------------------------------------------------------------- contact
+
+def contact_example():
+    sys.path.insert(0, os.path.join(ROOT, "python", "examples"))
+    try:
+        import mujoco_contact
+    finally:
+        sys.path.pop(0)
+    return mujoco_contact
+
+
+def test_contact_port_passivity():
+    """`python/examples/mujoco_contact.py`: the Panda pressing on a MuJoCo table, released,
+    pushed at the elbow. The tank laws keep, over every interval, the rise of KE + S at or
+    below the work of the contact and push forces plus MuJoCo's positive integrator
+    residual (port excess ≤ 1e-9 J: the controller's per-sample port guard admits 1e-9 J,
+    sums of ~10 J round at 1e-12); the classical law does not."""
+    mc = contact_example()
+    out = {}
+    for law in ("classical", "local", "global"):
+        r = mc.run(law)
+        a = mc.audit(r)
+        out[law] = a
+        record(f"mujoco contact {law:9s}",
+               f"port excess {a['excess']:.2e} J, max τᵀΔq−ΔV+ΔS {a['port_max']:.1e} J, Σe⁺ {a['e_pos']:.1e} J, Σe⁻ "
+               f"{a['e_neg']:.3f} J, W_contact {a['Wc']:.3f} J, W_push {a['We']:.3f} J, "
+               f"contact peak {a['force_peak']:.0f} N, tanks min {a['tank_min']:.3f} J, "
+               f"final hand error {r['error'][-1][0]:.1e} m")
+        assert a["force_peak"] > 20.0        # it pressed on the table
+        assert a["Wc"] < 0.0                 # the contact dissipated
+        assert a["We"] != 0.0                # the push did work
+        assert a["tank_min"] >= 0.0
+        assert r["error"][-1][0] < 1e-3      # released: the hand reached its lifted target
+    assert out["local"]["excess"] <= 1e-9
+    assert out["global"]["excess"] <= 1e-9
+    assert out["local"]["port_max"] <= 1e-9
+    assert out["global"]["port_max"] <= 1e-9
+    assert out["classical"]["excess"] > 1.0
+    assert out["classical"]["port_max"] > 1e-3
