@@ -166,10 +166,11 @@ def figure(results: dict[str, dict], path: str) -> None:
         rise = r["A"] - r["A"][0] - w
         rise[k:] = r["A"][k:] - r["A"][k] - (w[k:] - w[k])
         axes[0].plot(r["t"], rise, label=law)
-        axes[1].plot(r["t"], r["tank"], label=law)
+        if law != "classical":  # no tanks
+            axes[1].plot(r["t"], r["tank"], label=law, color=f"C{list(results).index(law)}")
         axes[2].plot(r["t"], r["force"], label=law)
-    axes[0].set_ylabel("A − A(0) − W (J)")
-    axes[1].set_ylabel("tank energy (J)")
+    axes[0].set_ylabel("A − W since 0 s / the release (J)")
+    axes[1].set_ylabel("tank energy, all tanks (J)")
     axes[2].set_ylabel("contact normal force (N)")
     axes[2].set_xlabel("time (s)")
     for ax in axes:
