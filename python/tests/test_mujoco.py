@@ -248,8 +248,9 @@ def test_contact_port_passivity():
         record(f"mujoco contact {law:9s}",
                f"port excess {a['excess']:.2e} J, max τᵀΔq−ΔV+ΔS {a['port_max']:.1e} J, Σe⁺ {a['e_pos']:.1e} J, Σe⁻ "
                f"{a['e_neg']:.3f} J, W_contact {a['Wc']:.3f} J, W_push {a['We']:.3f} J, "
-               f"contact peak {a['force_peak']:.0f} N, tanks min {a['tank_min']:.3f} J, "
-               f"final hand error {r['error'][-1][0]:.1e} m")
+               f"contact peak {a['force_peak']:.0f} N, final hand error "
+               f"{r['error'][-1][0]:.1e} m"
+               + ("" if law == "classical" else f", tanks min {a['tank_min']:.3f} J"))
         assert a["force_peak"] > 20.0        # it pressed on the table
         assert a["Wc"] < 0.0                 # the contact dissipated
         assert a["We"] != 0.0                # the push did work
@@ -261,3 +262,36 @@ def test_contact_port_passivity():
     assert out["global"]["port_max"] <= 1e-9
     assert out["classical"]["excess"] > 1.0
     assert out["classical"]["port_max"] > 1e-3
+
+
+def test_model_error():
+    """`python/examples/mujoco_model_error.py`: a 1 kg payload and joint friction the
+    controller does not know. What stays true for the tank laws: tanks ≥ 0, the
+    controller's port p_k = τᵀΔq − ΔV_ctrl + ΔS ≤ 1e-9 J at every sample, and the plant's
+    audit with the payload's potential counted rises by at most the friction work plus
+    MuJoCo's positive integrator residual. What changes: the hand sags by about
+    m g / k_z (the uncompensated payload on the 500 N/m spring)."""
+    sys.path.insert(0, os.path.join(ROOT, "python", "examples"))
+    try:
+        import mujoco_model_error as me
+    finally:
+        sys.path.pop(0)
+    sag = me.PAYLOAD * 9.81 / 500.0
+    for law in ("classical", "local", "global"):
+        exact, err = me.run(law, False), me.run(law, True)
+        a0, a1 = me.audit(exact), me.audit(err)
+        record(f"mujoco model error {law:9s}",
+               f"max p_k exact {a0['port_max']:.1e} J, payload+friction {a1['port_max']:.1e} J;"
+               f" W_friction {a1['Wf']:.3f} J; final hand error {exact['error'][-1][0]:.1e} → "
+               f"{err['error'][-1][0]:.2e} (m g/k_z {sag:.2e})"
+               + ("" if law == "classical" else f"; tanks min {a1['tank_min']:.3f} J"))
+        assert a1["Wf"] < -0.1
+        assert abs(err["error"][-1][0] - sag) < 0.3 * sag
+        assert exact["error"][-1][0] < 0.01 * sag
+        if law == "classical":
+            assert a0["port_max"] > 1e-4
+            continue
+        for a in (a0, a1):
+            assert a["port_max"] <= 1e-9
+            assert a["B_excess"] <= 1e-9
+            assert a["tank_min"] >= 0.0
