@@ -1,13 +1,13 @@
 """MuJoCo as the plant: a MuJoCo model built from the URDF the controller uses, checked
 against Strata's model before anything runs.
 
->>> import strata_control as sc
->>> from strata_control.mujoco import MujocoPlant
->>> robot = sc.Robot.from_urdf("robots/third_party/panda/panda.urdf",
-...                            locks={"panda_finger_joint1": 0.0})
->>> plant = MujocoPlant(robot, "robots/third_party/panda/panda.urdf",
-...                     locks={"panda_finger_joint1": 0.0})   # raises if they disagree
->>> plant.set_state(q, qd); plant.step(tau); q, qd = plant.q, plant.qd
+    import strata_control as sc
+    from strata_control.mujoco import MujocoPlant, run_closed_loop
+    urdf, locks = "robots/third_party/panda/panda.urdf", {"panda_finger_joint1": 0.0}
+    robot = sc.Robot.from_urdf(urdf, locks=locks)
+    plant = MujocoPlant(robot, urdf, locks)      # raises AgreementError if they disagree
+    plant.set_state(q, qd); plant.step(tau); q, qd = plant.q, plant.qd   # Strata's order
+    qs, taus = run_closed_loop(plant, controller, q0, qd0, steps=5000)
 
 `mujoco` (the PyPI package) is an optional dependency: it is imported when a plant or a
 model is built, and its absence raises an `ImportError` that says how to install it.
