@@ -10,22 +10,24 @@
    MuJoCo's RK4 is the same integration: the trajectories agree to round-off and the
    inertia floor. MuJoCo's semi-implicit Euler is first order: its difference is the
    integrator's, and halving its step (controller unchanged, torque held over two
-   steps) halves it.
+   steps) halves it (the scenarios: `python/examples/mujoco_no_contact.py`).
+3. Contact and push (`python/examples/mujoco_contact.py`) and model error
+   (`python/examples/mujoco_model_error.py`): the tank laws' port inequality on MuJoCo's
+   motion, measured from MuJoCo's energies and constraint forces.
 """
 import os
 import sys
 
-import numpy as np
 import pytest
 
 import strata_control as sc
 from conftest import record
-from robots import ICUB_LOCKED, PANDA_READY, ROOT
+from robots import ICUB_LOCKED, ROOT
 
 mujoco = pytest.importorskip(
     "mujoco", reason="MuJoCo as the plant needs the optional `mujoco` package "
                      "(pip install mujoco)")
-from strata_control.mujoco import AgreementError, MujocoPlant, run_closed_loop  # noqa: E402
+from strata_control.mujoco import AgreementError, MujocoPlant  # noqa: E402
 
 TOL = 1e-9
 FLOOR = 1e-12  # kg, kg·m²: what makes point masses and massless links loadable
@@ -104,134 +106,32 @@ def test_wrong_model_is_caught():
 
 # --------------------------------------------------------------------------- closed loop
 
-DURATION = 5.0
-PERIOD = 1e-3
-
-
-def paper_sim() -> tuple[sc.Scenario, str, float]:
-    with open(os.path.join(ROOT, "crates/strata-sim/scenarios/paper-sim.toml")) as f:
-        text = f.read()
-    for old, new in (("duration = 10.0", f"duration = {DURATION}"),
-                     ('mode = "continuous"', 'mode = "sampled"'),
-                     ("substeps = 1", "substeps = 1\nlog_every = 1")):
-        assert old in text
-        text = text.replace(old, new)
-    return sc.Scenario.from_toml(text, origin="paper-sim (5 s, sampled)"), \
-        os.path.join(ROOT, "robots/planar6/planar6.urdf"), FLOOR
-
-
-PANDA_TOML = f"""
-name = "panda-3-levels"
-duration = {DURATION}
-mode = "sampled"
-controllers = ["classical", "local", "global"]
-[robot]
-urdf = "robots/third_party/panda/panda.urdf"
-locks = {{ panda_finger_joint1 = 0.0 }}
-[initial]
-q = {PANDA_READY.tolist()}
-[rates]
-control = 1000.0
-substeps = 1
-log_every = 1
-[global_tank]
-initial = 1.5
-max = 3.0
-min = 0.15
-[[levels]]
-name = "hand"
-damping = {{ ratio = 0.7 }}
-[[levels.tasks]]
-kind = "pose"
-frame = "panda_hand"
-stiffness = [400.0, 300.0, 500.0]
-rotational_stiffness = 20.0
-target = [0.45, 0.1, 0.45]
-target_rotation = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
-[[levels]]
-name = "elbow"
-damping = [[10.0]]
-drift_gain = 5.0
-tank = {{ initial = 1.0, max = 2.0, min = 0.1 }}
-[[levels.tasks]]
-kind = "position"
-frame = "panda_link4"
-axes = ["z"]
-stiffness = 100.0
-target = [0.55]
-[[levels]]
-name = "posture"
-damping = {{ ratio = 0.7 }}
-drift_gain = 5.0
-tank = {{ initial = 0.5, max = 1.0, min = 0.05 }}
-[[levels.tasks]]
-kind = "joints"
-joints = "all"
-stiffness = 10.0
-target = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]
-"""
-
-
-def panda3() -> tuple[sc.Scenario, str, float]:
-    """The hierarchy of `robots.panda_hierarchy` as a scenario file."""
-    return sc.Scenario.from_toml(PANDA_TOML, base=ROOT, origin="panda-3-levels"), \
-        os.path.join(ROOT, "robots/third_party/panda/panda.urdf"), 0.0
-
-
-SCENARIOS = {"planar6": paper_sim, "panda": panda3}
-LOCKS = {"planar6": {}, "panda": {"panda_finger_joint1": 0.0}}
-
-
-def strata_reference(scen, law):
-    res = sc.simulate(scen, law)
-    n = scen.robot.nv
-    assert res["t"].shape == (int(round(DURATION / PERIOD)) + 1,)
-    return np.column_stack([res[f"q_{i + 1}"] for i in range(n)])
-
-
-def mujoco_run(scen, urdf, floor, locks, law, integrator, hold=1):
-    plant = MujocoPlant(scen.robot, urdf, locks, timestep=PERIOD / hold,
-                        integrator=integrator, inertia_floor=floor)
-    ctrl = scen.controller(law)
-    assert ctrl.period == pytest.approx(PERIOD)
-    qs, _ = run_closed_loop(plant, ctrl, scen.q0, scen.qd0, int(round(DURATION / PERIOD)),
-                            hold=hold)
-    return qs
+def example(name):
+    sys.path.insert(0, os.path.join(ROOT, "python", "examples"))
+    try:
+        return __import__(name)
+    finally:
+        sys.path.pop(0)
 
 
 @pytest.mark.parametrize("robot", ["planar6", "panda"])
 @pytest.mark.parametrize("law", ["classical", "local", "global"])
 def test_closed_loop_matches_strata_simulate(robot, law):
-    scen, urdf, floor = SCENARIOS[robot]()
-    ref = strata_reference(scen, law)
-    moved = float(np.max(np.abs(ref - ref[0])))
-    rk4 = float(np.max(np.abs(mujoco_run(scen, urdf, floor, LOCKS[robot], law, "rk4") - ref)))
-    euler = float(np.max(np.abs(
-        mujoco_run(scen, urdf, floor, LOCKS[robot], law, "euler") - ref)))
-    euler2 = float(np.max(np.abs(
-        mujoco_run(scen, urdf, floor, LOCKS[robot], law, "euler", hold=2) - ref)))
+    """`python/examples/mujoco_no_contact.py`: MuJoCo's RK4 is Strata's sampled-mode
+    integration (torque held, one RK4 step per period), so the difference is round-off
+    and the planar robot's inertia floor; MuJoCo's semi-implicit Euler is first order."""
+    c = example("mujoco_no_contact").compare(robot, law)
     record(f"mujoco closed loop {robot:7s} {law:9s}",
-           f"5 s at 1 kHz, joints move up to {moved:.2f}; max |q_MuJoCo − q_Strata|: "
-           f"RK4 {rk4:.1e}, Euler 1 ms {euler:.1e}, Euler 0.5 ms {euler2:.1e} "
-           f"(ratio {euler / euler2:.2f})")
-    assert moved > 0.1
-    # Same integrator, same model: round-off (and the planar robot's inertia floor).
-    assert rk4 <= 1e-8
-    # Euler's difference is first order in its step: the integrator's, not the model's.
-    assert euler > 100 * rk4
-    assert 1.6 < euler / euler2 < 2.5
+           f"5 s at 1 kHz, joints move up to {c['moved']:.2f}; max |q_MuJoCo − q_Strata|: "
+           f"RK4 {c['rk4']:.1e}, Euler 1 ms {c['euler']:.1e}, Euler 0.5 ms "
+           f"{c['euler_half']:.1e} (ratio {c['euler'] / c['euler_half']:.2f})")
+    assert c["moved"] > 0.1
+    assert c["rk4"] <= 1e-8
+    assert c["euler"] > 100 * c["rk4"]
+    assert 1.6 < c["euler"] / c["euler_half"] < 2.5
 
 
 # --------------------------------------------------------------------------- contact
-
-def contact_example():
-    sys.path.insert(0, os.path.join(ROOT, "python", "examples"))
-    try:
-        import mujoco_contact
-    finally:
-        sys.path.pop(0)
-    return mujoco_contact
-
 
 def test_contact_port_passivity():
     """`python/examples/mujoco_contact.py`: the Panda pressing on a MuJoCo table, released,
@@ -239,7 +139,7 @@ def test_contact_port_passivity():
     below the work of the contact and push forces plus MuJoCo's positive integrator
     residual (port excess ≤ 1e-9 J: the controller's per-sample port guard admits 1e-9 J,
     sums of ~10 J round at 1e-12); the classical law does not."""
-    mc = contact_example()
+    mc = example("mujoco_contact")
     out = {}
     for law in ("classical", "local", "global"):
         r = mc.run(law)
@@ -271,11 +171,7 @@ def test_model_error():
     audit with the payload's potential counted rises by at most the friction work plus
     MuJoCo's positive integrator residual. What changes: the hand sags by about
     m g / k_z (the uncompensated payload on the 500 N/m spring)."""
-    sys.path.insert(0, os.path.join(ROOT, "python", "examples"))
-    try:
-        import mujoco_model_error as me
-    finally:
-        sys.path.pop(0)
+    me = example("mujoco_model_error")
     sag = me.PAYLOAD * 9.81 / 500.0
     for law in ("classical", "local", "global"):
         exact, err = me.run(law, False), me.run(law, True)
