@@ -18,6 +18,8 @@
 import os
 import sys
 
+import numpy as np
+
 import pytest
 
 import strata_control as sc
@@ -129,6 +131,19 @@ def test_closed_loop_matches_strata_simulate(robot, law):
     assert c["rk4"] <= 1e-8
     assert c["euler"] > 100 * c["rk4"]
     assert 1.6 < c["euler"] / c["euler_half"] < 2.5
+
+
+def test_planar_rk4_difference_is_the_inertia_floor():
+    """The planar robot's RK4 difference scales with the inertia floor (1e-12 → 1e-14:
+    100 times smaller): it is the floor's, not the model's or the integrator's."""
+    m = example("mujoco_no_contact")
+    scen, urdf, _ = m.paper_sim()
+    ref = m.strata_reference(scen, "local")
+    diffs = [float(np.max(np.abs(m.mujoco_run(scen, urdf, floor, {}, "local", "rk4") - ref)))
+             for floor in (1e-12, 1e-14)]
+    record("mujoco closed loop planar6 floor",
+           f"RK4 difference {diffs[0]:.1e} (floor 1e-12), {diffs[1]:.1e} (floor 1e-14)")
+    assert 50 < diffs[0] / diffs[1] < 200
 
 
 # --------------------------------------------------------------------------- contact
