@@ -106,6 +106,39 @@ def test_wrong_model_is_caught():
         plant.check_agreement(3)
 
 
+def test_state_and_motor_mapping():
+    """q, q̇ and τ go through the name mapping: the state reads back as set, and τ = g(q)
+    from Strata holds the branched tree8 (a lock at 0.3, gravity off the axes) at rest."""
+    path = os.path.join(ROOT, "robots/tree8/tree8.urdf")
+    locks, gravity = {"lockme": 0.3}, [1.2, -2.0, -9.5]
+    robot = sc.Robot.from_urdf(path, locks=locks, gravity=gravity)
+    plant = MujocoPlant(robot, path, locks, inertia_floor=FLOOR, integrator="euler")
+    rng = np.random.default_rng(3)
+    q, qd = rng.uniform(-1, 1, robot.nv), rng.uniform(-1, 1, robot.nv)
+    plant.set_state(q, qd)
+    assert np.array_equal(plant.q, q) and np.array_equal(plant.qd, qd)
+    plant.set_state(q, np.zeros(robot.nv))
+    for _ in range(200):
+        plant.step(robot.gravity(plant.q))
+    drift = float(np.max(np.abs(plant.q - q)))
+    record("mujoco gravity hold tree8", f"200 steps of τ = g(q): |Δq| {drift:.1e}")
+    assert drift < 1e-9
+    plant.step(robot.gravity(plant.q) + 1.0)  # and a torque moves it
+    assert np.max(np.abs(plant.qd)) > 1e-4
+
+
+def test_effort_limits():
+    path = os.path.join(ROOT, "robots/third_party/panda/panda.urdf")
+    locks = {"panda_finger_joint1": 0.0}
+    robot = sc.Robot.from_urdf(path, locks=locks)
+    free = MujocoPlant(robot, path, locks, check_states=1)
+    limited = MujocoPlant(robot, path, locks, check_states=1, effort_limits=True)
+    assert not free.model.actuator_forcelimited.any()
+    ranges = limited.model.actuator_forcerange[limited.actuator_index]
+    assert ranges[:, 1].tolist() == [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+    assert np.array_equal(ranges[:, 0], -ranges[:, 1])
+
+
 # --------------------------------------------------------------------------- closed loop
 
 def example(name):
