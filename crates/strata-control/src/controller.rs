@@ -120,9 +120,9 @@ impl Controller {
             tasks.push(take_tasks(spec));
         }
         let dims: Vec<usize> = levels.iter().map(|l| l.x_dot.len()).collect();
-        // The port reserve holds at most what the largest tank may; a tank law without
-        // tanks (one level, local law) has nothing else to pay the first samples from, and
-        // starts with 1 J. The classical law has no port guard.
+        // The port reserve holds at most what the largest tank may (1 J for a tank law
+        // without tanks: one level, local law) and starts full, so the first samples have
+        // something to pay from. The classical law has no port guard.
         let largest_tank = levels
             .iter()
             .filter_map(|l| l.tank.as_ref().map(|t| t.params.max))
@@ -291,12 +291,12 @@ impl Controller {
     /// `(q, q̇)` and, for the tank laws, settles the port of the last sample — the energy
     /// the held torque delivered, `τ_kᵀ (q_{k+1} − q_k)` less the change of the model's
     /// gravity potential, against the change of the controller's storage; an excess is
-    /// paid from the port reserve, the tanks and the potentials (module [`crate::port`]). [`Controller::report`] then shows this
-    /// sample's state.
+    /// paid from the port reserve, the tanks and the potentials (module [`crate::port`]).
+    /// [`Controller::report`] then shows this sample's state.
     pub fn sample(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
         self.check_state(q, qd)?;
         let held = self.hold_gravity(q, qd).and_then(|_| {
-            self.evaluate(q, qd)?;
+            self.evaluate_checked(q, qd)?;
             self.settle_port(q, qd)
         });
         self.port.hold_midpoint = false;
@@ -331,6 +331,11 @@ impl Controller {
     /// energies, and the state derivative. Does not advance the state.
     pub fn evaluate(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
         self.check_state(q, qd)?;
+        self.evaluate_checked(q, qd)
+    }
+
+    /// [`Controller::evaluate`] for a state [`Controller::check_state`] accepted.
+    fn evaluate_checked(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<&DVector<f64>> {
         self.evaluate_dynamics(q, qd)?;
         self.evaluate_decoupling(qd)?;
         self.evaluate_law(qd)?;

@@ -80,7 +80,7 @@ pub(crate) struct PortBooks {
     /// filled then).
     sampled: bool,
     reserve_max: f64,
-    /// Scratch for the look-ahead: `τ_k − g`, `M⁻¹(τ_k − g)` and `C q̇`.
+    /// Scratch for the look-ahead: `u = τ_k − g_hold`, `M⁻¹ u` and `C q̇`.
     lead_u: DVector<f64>,
     lead_minv_u: DVector<f64>,
     lead_cqd: DVector<f64>,
@@ -260,7 +260,7 @@ impl Controller {
     }
 
     /// The look-ahead: before `τ_k` is held, the work it will deliver over the sample is
-    /// predicted with the model, `Ŵ = uᵀ Δq̂` with `u = τ_k − g`,
+    /// predicted with the model, `Ŵ = uᵀ Δq̂` with `u = τ_k − g_hold`,
     /// `Δq̂ = q̇ T + ½ T² M⁻¹ (u − C q̇)` (constant acceleration over the period `T`). Its
     /// excess is paid from `S_c(k + 1)` after the fact, and that suffices exactly when the
     /// delivered work is at most `S_c(k)`: `m_k = S_c(k+1) − S_c(k) + ΔW_k ≤ S_c(k+1)`.
@@ -268,14 +268,20 @@ impl Controller {
     /// delivered more than predicted), `γ` is lowered before the torque
     /// leaves: `u` scales with `γ`, so `Ŵ(r) = r A + r² Q` for `γ' = r γ`, solved for the
     /// largest `r` within the bound. The potential released, `(γ − γ') Σ V_i`, is parked
-    /// in the reserve, so softening in advance spends no storage. This keeps a loop whose gains are too stiff for the rate from pumping
-    /// more in one sample than the books can pay; the settlement stays exact whatever
-    /// the prediction's error.
+    /// in the reserve, so softening in advance spends no storage. This keeps a loop whose
+    /// gains are too stiff for the rate from pumping more in one sample than the books can
+    /// pay; the settlement stays exact whatever the prediction's error.
     fn limit_delivery(&mut self, qd: &DVector<f64>) -> Result<()> {
         let t = self.period;
         let books = &mut self.port;
+        // u = τ − g_hold scales with γ; the plant's acceleration adds g_hold − g(q_k),
+        // of order T, which the prediction leaves out.
         books.lead_u.copy_from(&self.tau);
-        books.lead_u -= &self.data.gravity_torque;
+        books.lead_u -= if books.hold_midpoint {
+            &books.midpoint_gravity
+        } else {
+            &self.data.gravity_torque
+        };
         books.lead_minv_u.gemv(1.0, &self.minv, &books.lead_u, 0.0);
         books
             .lead_cqd

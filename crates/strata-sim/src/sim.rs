@@ -206,6 +206,8 @@ struct HeldTorque<'a> {
     qd: DVector<f64>,
     tau: DVector<f64>,
     n: usize,
+    /// The start of the step being taken at each refinement depth, to redo it from.
+    starts: Vec<Vec<f64>>,
 }
 
 impl HeldTorque<'_> {
@@ -526,18 +528,18 @@ impl Loop<'_, '_> {
         e0: f64,
         depth: u32,
     ) -> SimResult<f64> {
-        let n = sys.n;
-        let start = z.to_vec();
+        let (n, d) = (sys.n, depth as usize);
+        sys.starts[d].copy_from_slice(z);
         rk.step(sys, t, h, z)?;
         if !finite(z) {
             return Err(SimError::not_finite(t + h));
         }
         let e1 = sys.energy(t + h, z)?;
-        let rise = made_up(&sys.tau, (&start, e0), (z, e1), n);
+        let rise = made_up(&sys.tau, (&sys.starts[d], e0), (z, e1), n);
         if depth == 0 || rise <= noise {
             return Ok(e1);
         }
-        z.copy_from_slice(&start);
+        z.copy_from_slice(&sys.starts[d]);
         self.refined_steps += 1;
         let dt = h / EVENT_SPLIT as f64;
         let mut e = e0;
@@ -545,7 +547,8 @@ impl Loop<'_, '_> {
             let span = (t + j as f64 * dt, dt, noise / EVENT_SPLIT as f64);
             e = self.hold_step(sys, rk, span, z, e, depth - 1)?;
         }
-        self.integrator_error += rise - made_up(&sys.tau, (&start, e0), (z, e), n).clamp(0.0, rise);
+        let refined = made_up(&sys.tau, (&sys.starts[d], e0), (z, e), n);
+        self.integrator_error += rise - refined.clamp(0.0, rise);
         Ok(e)
     }
 
@@ -571,8 +574,10 @@ impl Loop<'_, '_> {
             qd,
             tau: DVector::zeros(n),
             n,
+            starts: vec![vec![0.0; len]; EVENT_DEPTH as usize + 1],
         };
         let mut rk = Rk4::new(len);
+        let mut energy = sys.energy(0.0, &z)?;
         // The audit's noise threshold is per control period: per RK4 step, its share.
         let noise = NOISE_THRESHOLD / substeps as f64;
         for period in 0..periods {
@@ -588,10 +593,10 @@ impl Loop<'_, '_> {
             let sample = plant_sample(&sys, t);
             self.record(&ctrl, sample, Some(period))?;
             ctrl.advance();
-            let mut e0 = sys.energy(t, &z)?;
             for sub in 0..substeps {
                 let ts = t + sub as f64 * h;
-                e0 = self.hold_step(&mut sys, &mut rk, (ts, h, noise), &mut z, e0, EVENT_DEPTH)?;
+                let span = (ts, h, noise);
+                energy = self.hold_step(&mut sys, &mut rk, span, &mut z, energy, EVENT_DEPTH)?;
             }
         }
         let t = periods as f64 / sc.control_rate;
