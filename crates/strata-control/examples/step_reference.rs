@@ -110,17 +110,7 @@ fn main() {
         "icub17" => {
             let model = common::icub17();
             let q0 = common::icub_q0(&model);
-            let qref = q0.map(|x| x + 0.3);
-            let levels = presets::experiment_levels(
-                &model,
-                ["l_hand", "r_hand"],
-                &["torso_yaw", "torso_roll", "torso_pitch"],
-                &[150.0, 400.0, 400.0],
-                50.0,
-                &q0,
-                &qref,
-            )
-            .unwrap();
+            let levels = common::icub_levels(&model, &q0);
             (model, levels, presets::experiment_global_tank(), q0)
         }
         "panda" => {

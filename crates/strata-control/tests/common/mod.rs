@@ -64,20 +64,25 @@ pub fn planar_controller(kind: ControllerKind) -> Controller {
     Controller::new(model, cfg).unwrap()
 }
 
-pub fn icub_controller(kind: ControllerKind) -> (Controller, DVector<f64>) {
-    let model = icub17();
-    let q0 = icub_q0(&model);
+/// The experiment's three levels on the iCub from `q0`, the posture target 0.3 rad away.
+pub fn icub_levels(model: &Model, q0: &DVector<f64>) -> Vec<LevelSpec> {
     let qref = q0.map(|x| x + 0.3);
-    let levels = presets::experiment_levels(
-        &model,
+    presets::experiment_levels(
+        model,
         ["l_hand", "r_hand"],
         &["torso_yaw", "torso_roll", "torso_pitch"],
         &[150.0, 400.0, 400.0],
         50.0,
-        &q0,
+        q0,
         &qref,
     )
-    .unwrap();
+    .unwrap()
+}
+
+pub fn icub_controller(kind: ControllerKind) -> (Controller, DVector<f64>) {
+    let model = icub17();
+    let q0 = icub_q0(&model);
+    let levels = icub_levels(&model, &q0);
     let mut cfg = ControllerConfig::new(kind, levels);
     cfg.global_tank = Some(presets::experiment_global_tank());
     (Controller::new(model, cfg).unwrap(), q0)
