@@ -468,8 +468,13 @@ fn eq5(
     }
     let mut tau = c.diagnostics().dynamics().gravity_torque.clone() + tau_mu;
     for (i, lvl) in c.levels().iter().enumerate() {
-        let _ = &jacs[i];
-        tau += jbar[i].transpose() * (&d0.z[i] * (jacs[i].transpose() * lvl.force()));
+        let jtf = jacs[i].transpose() * lvl.force();
+        // On level 1, τ_1^p = J_1ᵀ F_1; the projected form below equals it at full rank.
+        tau += if i == 0 {
+            jtf
+        } else {
+            jbar[i].transpose() * (&d0.z[i] * jtf)
+        };
     }
     if r > c.levels().len() {
         // Residual: −d J̄ᵀ Z (Zᵀ v).

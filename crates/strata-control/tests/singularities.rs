@@ -56,3 +56,38 @@ fn torques_stay_bounded_through_a_level1_singularity() {
         assert_eq!(report[0].2[0], 2);
     }
 }
+
+/// Level 1's port balance `q̇ᵀτ_1^p = ẋ_1ᵀF_1` (so that `V̇_1 = −q̇ᵀτ_1^p − ẋ_1ᵀD_1ẋ_1`)
+/// at every rank: where level 1 drops a row, the row's velocity `w_1 = ẋ_1 − κ_1` is
+/// small but not zero, and a torque that left the row's force out would let `V_1`
+/// change by `w_1ᵀ∇V_1` without the robot being paid for it.
+#[test]
+fn level1_power_balance_holds_through_its_rank_change() {
+    for kind in [
+        ControllerKind::Classical,
+        ControllerKind::LocalTanks,
+        ControllerKind::GlobalTank,
+    ] {
+        let mut c = common::planar_controller(kind);
+        let qd = DVector::from_column_slice(&[0.1, 0.3, -0.2, 0.1, 0.2, -0.1]);
+        let (mut worst, mut w1_dropped): (f64, f64) = (0.0, 0.0);
+        for k in 0..=300 {
+            let eps = 10f64.powf(-1.0 - 9.0 * k as f64 / 300.0);
+            let q = DVector::from_column_slice(&[0.4, eps, 0.0, 0.0, 0.0, 0.0]);
+            c.reset();
+            c.evaluate(&q, &qd).unwrap();
+            let l1 = &c.levels()[0];
+            let port = qd.dot(l1.tau_p());
+            let task = l1.x_dot().dot(l1.force());
+            let scale = qd.norm() * l1.tau_p().norm() + l1.x_dot().norm() * l1.force().norm();
+            worst = worst.max((port - task).abs() / scale);
+            if l1.rank() == 1 {
+                w1_dropped = w1_dropped.max(l1.w().norm() * l1.force().norm() / scale);
+            }
+        }
+        println!("{kind:?}: worst |q̇ᵀτ_1 − ẋ_1ᵀF_1| / scale {worst:.1e}; largest w_1ᵀF_1 share where a row is dropped {w1_dropped:.1e}");
+        // The sweep reaches states where the dropped row still moves (the check has teeth).
+        assert!(w1_dropped > 1e-9, "{kind:?}: {w1_dropped:.1e}");
+        assert!(worst < 1e-13, "{kind:?}: {worst:.1e}");
+    }
+}

@@ -18,7 +18,8 @@ impl Hierarchy {
 
     /// The projected torques `τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i = M X_iᵀ Z_i J_iᵀ F_i` (5) of all
     /// task levels at once: `S = [J_iᵀ F_i]`, `r_i = Z_i s_i`, `T_i = X_iᵀ r_i`, then
-    /// `M T` (column i is `τ_i^p`, see [`Hierarchy::projected`]).
+    /// `M T` (column i is `τ_i^p`, see [`Hierarchy::projected`]); level 1 takes
+    /// `τ_1^p = J_1ᵀ F_1`.
     pub(crate) fn project_forces(&mut self, m: &DMatrix<f64>) -> Result<()> {
         let n = self.n;
         let r = self.levels.len();
@@ -70,8 +71,17 @@ impl Hierarchy {
             Op::N,
             0.0,
             MatMut::from(&mut self.p_all).left(r),
-        )
-        .map_err(Into::into)
+        )?;
+        // Level 1 has no higher level: τ_1^p = J_1ᵀ F_1 (5). The projected form equals it
+        // when level 1 keeps all its rows; when it drops some (a singularity), the
+        // projection would discard their force while their velocity w_1 ≠ 0 still
+        // changes V_1, so q̇ᵀτ_1^p = ẋ_1ᵀF_1 holds only with the unprojected torque.
+        let (s0, p0) = (
+            &self.s_all.as_slice()[..n],
+            &mut self.p_all.as_mut_slice()[..n],
+        );
+        p0.copy_from_slice(s0);
+        Ok(())
     }
 
     /// `τ_i^p` of task level `i` from the last [`Hierarchy::project_forces`].
