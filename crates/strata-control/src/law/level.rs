@@ -245,7 +245,7 @@ impl LevelState {
     pub fn grad(&self) -> &DVector<f64> {
         &self.grad
     }
-    /// Projected torque `τ_i^p` (5).
+    /// Projected torque `τ_i^p = J̄_iᵀ Z_i J_iᵀ F_i` (5); on level 1 `J_1ᵀ F_1`.
     pub fn tau_p(&self) -> &DVector<f64> {
         &self.tau_p
     }
