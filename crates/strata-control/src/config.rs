@@ -139,6 +139,9 @@ pub struct ControllerConfig {
     /// Relative rank threshold of the decoupling.
     pub rank_tol: f64,
     /// Joint damping (Nms/rad) of the residual level, if the levels span < n directions.
+    /// In a sample of the tank laws ([`Controller::sample`](crate::Controller::sample)) at
+    /// most `1 / (T λ̄)`, `λ̄` a bound on `λ_max(M⁻¹)`, so that the held damper never
+    /// reverses the motion it damps.
     pub residual_damping: f64,
     /// Bound on the cross-level Coriolis feedback: `τ_μ` is scaled down uniformly so that
     /// `‖τ_μ‖ ≤ coupling_limit · (‖C q̇‖ + ‖M‖·1e-6)`. `τ_μ` does no work

@@ -528,8 +528,28 @@ impl Controller {
         );
     }
 
+    /// The largest residual damping a held sample keeps dissipative (infinite outside
+    /// [`Controller::sample`] and for the classical law). Held over `T`, the residual
+    /// damper moves its own velocity as `v_res ← (I − T d Λ_res⁻¹ Z_res Z_resᵀ) v_res`,
+    /// whose eigenvalues lie in `(0, T d λ_max(M⁻¹)]`: with `d ≤ 1 / (T λ̄)`, `λ̄` the
+    /// Gershgorin bound of `M⁻¹` (largest absolute row sum, `≥ λ_max`), it slows the
+    /// motion at most to rest within the sample and never reverses it, so its work over
+    /// the sample is negative. A larger `d` on light links overshoots, and the held
+    /// damper then pumps energy into the residual motion at every sample.
+    fn held_damping_limit(&self) -> f64 {
+        if !self.port.hold_midpoint {
+            return f64::INFINITY;
+        }
+        let n = self.minv.nrows();
+        let bound = (0..n)
+            .map(|i| (0..n).map(|j| self.minv[(i, j)].abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        1.0 / (self.period * bound)
+    }
+
     /// The residual level: damping of the remaining null-space motion,
-    /// `τ_res = −d J̄ᵀ Z q̇_res = −d M Xᵀ Z q̇_res`, added to `τ`.
+    /// `τ_res = −d J̄ᵀ Z q̇_res = −d M Xᵀ Z q̇_res`, added to `τ` (in a sample, `d` at most
+    /// [`Controller::held_damping_limit`]).
     fn add_residual_torque(&mut self) -> Result<()> {
         self.tau_res.as_mut_slice().fill(0.0);
         let Some(res) = self.hierarchy.residual() else {
@@ -555,8 +575,9 @@ impl Controller {
             0.0,
             MatMut::from(&mut self.res_tmp),
         )?;
+        let gain = self.residual_damping.min(self.held_damping_limit()) * self.port_scale;
         strided::gemm(
-            -self.residual_damping * self.port_scale,
+            -gain,
             MatRef::from(&self.data.mass_matrix),
             Op::N,
             MatRef::from(&self.res_tmp),

@@ -54,8 +54,9 @@ struct Outcome {
     min_scale: f64,
     /// The largest kinetic energy of the plant (J).
     max_kinetic: f64,
-    /// The controller's storage at the first sample (J).
+    /// The controller's storage and the plant's kinetic energy at the first sample (J).
     initial_storage: f64,
+    initial_kinetic: f64,
 }
 
 impl Outcome {
@@ -65,18 +66,17 @@ impl Outcome {
     }
 }
 
-/// Runs `samples` samples at `rate`.
+/// Runs `samples` samples at `rate` from `(q, qd)`.
 fn run_sampled(
     mut ctrl: Controller,
     plant: &Model,
-    mut q: DVector<f64>,
+    (mut q, mut qd): (DVector<f64>, DVector<f64>),
     rate: f64,
     samples: usize,
 ) -> Outcome {
     let n = q.len();
     let h = 1.0 / rate;
     ctrl.set_period(h).unwrap();
-    let mut qd = DVector::zeros(n);
     let model = ctrl.model().clone();
     let mut cdata = Data::new(&model);
     let mut pdata = Data::new(plant);
@@ -90,13 +90,15 @@ fn run_sampled(
     let mut worst: f64 = 0.0;
     let (mut min_scale, mut max_kinetic) = (1.0_f64, 0.0_f64);
     let mut initial_storage = None;
+    let mut initial_kinetic = None;
     for _ in 0..samples {
         let tau = ctrl.sample(&q, &qd).unwrap().clone();
         let r = ctrl.report();
         initial_storage.get_or_insert(r.storage());
         min_scale = min_scale.min(r.port_scale());
-        max_kinetic = max_kinetic
-            .max(0.5 * qd.dot(&(ctrl.diagnostics().dynamics().mass_matrix.clone() * &qd)));
+        let kinetic = 0.5 * qd.dot(&(ctrl.diagnostics().dynamics().mass_matrix.clone() * &qd));
+        initial_kinetic.get_or_insert(kinetic);
+        max_kinetic = max_kinetic.max(kinetic);
         let (s, deficit, u) = (r.storage(), r.port_deficit(), ug(&mut cdata, &q));
         if let Some((s0, d0, u0, q0, tau0)) = &prev {
             let delivered = tau0.dot(&(&q - q0)) - (u - u0);
@@ -121,6 +123,7 @@ fn run_sampled(
         min_scale,
         max_kinetic,
         initial_storage: initial_storage.unwrap_or(0.0),
+        initial_kinetic: initial_kinetic.unwrap_or(0.0),
     }
 }
 
@@ -131,7 +134,8 @@ fn the_port_inequality_holds_at_every_sample() {
             let ctrl = common::planar_controller(kind);
             let q0 = DVector::from_column_slice(&dynamics::builtin::PAPER_PLANAR6_Q0);
             let plant = ctrl.model().clone();
-            let out = run_sampled(ctrl, &plant, q0, rate, (2.0 * rate) as usize);
+            let start = (q0, DVector::zeros(6));
+            let out = run_sampled(ctrl, &plant, start, rate, (2.0 * rate) as usize);
             eprintln!("planar {kind:?} {rate} Hz: {out:?}");
             out.assert_passive(&format!("planar {kind:?} at {rate} Hz"));
             // The plant (the model itself, in the horizontal plane, from rest) can only
@@ -157,12 +161,42 @@ fn the_port_inequality_holds_at_every_sample() {
                 .clone()
                 .with_gravity(Vector3::new(0.3, 0.0, -11.0))
                 .unwrap();
-            let out = run_sampled(ctrl, &plant, q0, rate, rate as usize);
+            let start = (q0.clone(), DVector::zeros(q0.len()));
+            let out = run_sampled(ctrl, &plant, start, rate, rate as usize);
             eprintln!("icub {kind:?} {rate} Hz (model error): {out:?}");
             out.assert_passive(&format!("icub {kind:?} at {rate} Hz"));
             if rate <= 200.0 {
                 assert!(out.min_scale < 1.0, "icub {kind:?} at {rate} Hz: {out:?}");
             }
+        }
+    }
+}
+
+/// The residual level's damper, held over a long sample on light links: a joint damping
+/// far beyond what the rate holds (`T d λ_max(M⁻¹) ≫ 2`) would reverse the residual
+/// motion at every sample and pump energy into it. Capped at the deadbeat value, it
+/// only slows the motion: the kinetic energy the robot starts with decays, without the
+/// port guard having to soften anything.
+#[test]
+fn a_held_residual_damper_never_pumps_energy() {
+    for kind in [ControllerKind::LocalTanks, ControllerKind::GlobalTank] {
+        for rate in [200.0, 50.0] {
+            let (model, mut cfg) = common::planar_config(kind);
+            cfg.levels.truncate(1);
+            cfg.residual_damping = 50.0;
+            let ctrl = Controller::new(model.clone(), cfg).unwrap();
+            let q0 = DVector::from_column_slice(&dynamics::builtin::PAPER_PLANAR6_Q0);
+            let qd0 = DVector::from_column_slice(&[0.0, 0.0, 0.5, -1.0, 1.0, -0.5]);
+            let out = run_sampled(ctrl, &model, (q0, qd0), rate, rate as usize);
+            eprintln!("residual damper {kind:?} {rate} Hz: {out:?}");
+            out.assert_passive(&format!("residual damper {kind:?} at {rate} Hz"));
+            assert_eq!(out.min_scale, 1.0, "{kind:?} at {rate} Hz: {out:?}");
+            // Level 1's spring gives the robot 0.12 J (200 Hz) and 0.17 J (50 Hz);
+            // without the cap the held damper pumped 3.5 J into it from the storage.
+            assert!(
+                out.max_kinetic <= out.initial_kinetic + 0.1 * out.initial_storage,
+                "{kind:?} at {rate} Hz: {out:?}"
+            );
         }
     }
 }
